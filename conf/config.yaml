@@ -1,0 +1,21 @@
+# Primary config of `python -m transfer.app`.  Typed by transfer/config.py (base_config): unknown keys fail.
+defaults:
+  - base_config
+  - learner: accumulating
+  - features: default
+  - topology: pulses_boosting
+  - tracking: sqlite
+  - experiment: pulses_boosting
+  - _self_
+
+seed: 0
+progress: true
+
+hydra:
+  run:
+    dir: runs/hydra/${experiment.name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: runs/multirun/${experiment.name}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

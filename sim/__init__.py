@@ -1,0 +1,23 @@
+"""PyBullet simulator of the iRobot Create (Create 1) and Create 2 / Roomba 600.
+
+The simulator records *robot logs*: one row per Open Interface (OI) sensor packet, in the table defined once in
+:mod:`transfer.logs.schema`, so that simulated and real sessions are read by the same code.
+
+Modules (data flows top to bottom):
+
+* :mod:`sim.config` -- typed configuration (dataclasses) and validation; Hydra composes ``conf/sim/{robot,arena,
+  behaviour,domain,physics}`` into it.  Every physical number lives in config or in the URDFs, not in code.
+* :mod:`sim.urdf` -- writes ``sim/assets/<robot>.urdf`` from the robot config (``python -m sim.urdf``).
+* :mod:`sim.arena` -- the floor (tiles, tape strips) as a reflectance map, walls and objects as bodies.
+* :mod:`sim.robot` -- the robot body in PyBullet: collision set-up, wheel motors (slip, lag), joint read-out.
+* :mod:`sim.sensors` -- ray geometry of the cliff, wall and light-bump sensors and the models that turn raw ray hits
+  into OI units (0-4095 signals, thresholded bits), vectorised over many packets.
+* :mod:`sim.oi` -- odometry and drive packets (distance, angle, requested velocity/radius, encoders).
+* :mod:`sim.behaviour` -- the protocols: ``spin_random_speed`` (the paper), ``spin_constant`` (the real Roomba
+  logs), ``wander``.
+* :mod:`sim.simulation` -- one simulation (one PyBullet client): the stepping loop, raw buffers, the log table.
+* :mod:`sim.record` / :mod:`sim.snapshot` -- the two Hydra apps (``python -m sim.record``, ``python -m sim.snapshot``),
+  thin wrappers over :func:`sim.record.record` and :func:`sim.snapshot.snapshot`.
+
+Every PyBullet call passes ``physicsClientId``, so several simulations can run in one process.
+"""

@@ -1,0 +1,26 @@
+"""Hydra entry point: ``python -m transfer.app [experiment=NAME] [key=value ...]`` (``-m`` for sweeps).
+
+Composes ``conf/config.yaml`` (typed by ``transfer.config``), runs the experiment family's ``run(cfg, out_dir)`` and
+leaves ``summary.json``, plots and predictions in the Hydra run folder under ``runs/``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from . import config as _config  # noqa: F401  (registers the structured config schema)
+from .experiments import run
+
+
+@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+def main(cfg: DictConfig) -> float | None:
+    metrics = run(cfg, Path(HydraConfig.get().runtime.output_dir))
+    head = [metrics.get(f"nrmse/{n}") for n in cfg.experiment.headline]
+    return head[0] if head else None
+
+
+if __name__ == "__main__":
+    main()

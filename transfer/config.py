@@ -1,0 +1,95 @@
+"""Structured configs: the schema of the Hydra config tree in ``conf/``.
+
+Registered with Hydra's ConfigStore as ``base_config``; ``conf/config.yaml`` lists it first in its defaults, so the
+composed config is typed and closed: an unknown key or a value of the wrong type fails at start-up, naming the key.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+from hydra.core.config_store import ConfigStore
+
+from .topology import LayerDef, LearnerDef
+
+__all__ = ["Config", "ExperimentConfig", "FeatureDefaults", "TopologyConfig", "TrackingConfig", "EvaluationConfig",
+           "PulsesConfig", "PlotConfig", "register"]
+
+
+@dataclass
+class ExperimentConfig:
+    name: str = "pulses_boosting"
+    family: str = "pulses"  # which module of transfer.experiments runs it
+    description: str = ""
+    headline: List[str] = field(default_factory=list)  # GVFs whose NRMSE the end of a run prints
+
+
+@dataclass
+class FeatureDefaults:
+    tilings: int = 4
+    tiles: int = 8
+    pair_tiles: Optional[int] = None
+    history: int = 0
+
+
+@dataclass
+class TopologyConfig:
+    name: str = ""
+    layers: List[LayerDef] = field(default_factory=list)
+
+
+@dataclass
+class TrackingConfig:
+    enabled: bool = True
+    uri: str = "sqlite:///runs/mlflow.db"  # relative sqlite paths are taken from the working directory
+    artifact_root: str = "runs/mlartifacts"  # where new MLflow experiments keep their artifacts
+    experiment_name: Optional[str] = None  # default: the experiment's name
+    run_name: Optional[str] = None  # default: <experiment>-seed<seed>
+    retries: int = 5  # on "database is locked"
+
+
+@dataclass
+class EvaluationConfig:
+    window: int = 200  # steps per point of a learning curve
+    checkpoints: List[int] = field(default_factory=lambda: [1000, 5000, 10000])
+    eps_tail: float = 0.01  # mask steps whose truncated return misses more than this share of its weight
+
+
+@dataclass
+class PlotConfig:
+    enabled: bool = True
+    gvfs: List[str] = field(default_factory=list)  # GVFs drawn like the paper's Fig. 5 (default: all)
+    last_steps: int = 150  # the window of the signal plot, at the end of the run
+
+
+@dataclass
+class PulsesConfig:
+    steps: int = 20000
+    width: int = 10  # deterministic pulses: on for `width` steps every `period` steps
+    period: int = 30
+    offsets: List[int] = field(default_factory=lambda: [0, 3, 6])  # S1, S2, S3
+    stochastic: bool = False  # random pulse lengths and gaps, then the same train shifted by `offsets`
+    width_range: List[int] = field(default_factory=lambda: [6, 14])
+    gap_range: List[int] = field(default_factory=lambda: [10, 30])
+
+
+@dataclass
+class Config:
+    experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    learner: LearnerDef = field(default_factory=LearnerDef)
+    features: FeatureDefaults = field(default_factory=FeatureDefaults)
+    topology: TopologyConfig = field(default_factory=TopologyConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    plot: PlotConfig = field(default_factory=PlotConfig)
+    pulses: PulsesConfig = field(default_factory=PulsesConfig)
+    seed: int = 0
+    progress: bool = True
+
+
+def register() -> None:
+    cs = ConfigStore.instance()
+    cs.store(name="base_config", node=Config)
+
+
+register()

@@ -1,0 +1,1 @@
+"""Robot logs: one schema, importers, validation (placeholder; full docs follow)."""

@@ -1,0 +1,79 @@
+"""Log mappings: the ``conf/real/*.yaml`` files that say how to read one kind of recording.
+
+Every mapping has the same top-level keys, so that the experiment config can select one with
+``real=<name>`` and point it at a file with ``real.path=<file>``:
+
+``name``
+    the mapping's name (the file stem);
+``format``
+    the importer: ``csv`` (a CSV/text file described by ``options``), ``parquet``, ``oi``,
+    ``ros1``, ``ros2`` or ``ros`` (either bag version);
+``path``
+    the log to read (usually null in the file, given on the command line);
+``robot``
+    ``create1`` or ``create2`` (null: infer where the format allows);
+``description``
+    free text;
+``options``
+    importer settings (for ``csv``: see :mod:`transfer.logs.mapped_csv`; for ROS: topics and
+    robot geometry, see :mod:`transfer.logs.ros`; for ``oi``: period, sidecar);
+``validation``
+    ``policy`` (kind -> error/drop/interpolate/flag/clip), ``period``, ``gap_periods``,
+    ``stuck_s``, ``required`` -- the arguments of :func:`transfer.logs.validate.validate`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .schema import LogFormatError
+
+__all__ = ["CONF_DIR", "TOP_LEVEL_KEYS", "available_mappings", "load_mapping"]
+
+#: ``conf/real`` of the project this package lives in.
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf" / "real"
+TOP_LEVEL_KEYS = ("name", "format", "path", "robot", "description", "options", "validation")
+FORMATS = ("csv", "parquet", "oi", "ros", "ros1", "ros2")
+
+
+def available_mappings(conf_dir: Path = CONF_DIR) -> list[str]:
+    """Names of the mappings in ``conf/real``."""
+    return sorted(p.stem for p in conf_dir.glob("*.yaml"))
+
+
+def load_mapping(mapping: str | Path | Mapping[str, Any], conf_dir: Path = CONF_DIR) -> dict[str, Any]:
+    """A mapping as a dict, from its name in ``conf/real``, a YAML path, or a dict (checked).
+
+    Unknown top-level keys, an unknown format or a name that is not in ``conf/real`` raise
+    :class:`LogFormatError` naming the file.
+    """
+    if isinstance(mapping, Mapping):
+        where, data = "<mapping dict>", dict(mapping)
+    else:
+        path = Path(mapping)
+        if path.suffix not in (".yaml", ".yml"):
+            path = conf_dir / f"{mapping}.yaml"
+        if not path.exists():
+            raise LogFormatError(f"{path}: no such mapping; available in {conf_dir}: {available_mappings(conf_dir)}")
+        where = str(path)
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise LogFormatError(f"{path}: not valid YAML ({exc})") from exc
+        data.setdefault("name", path.stem)
+    if not isinstance(data, dict):
+        raise LogFormatError(f"{where}: expected a mapping of keys {TOP_LEVEL_KEYS}")
+    unknown = sorted(set(data) - set(TOP_LEVEL_KEYS))
+    if unknown:
+        raise LogFormatError(f"{where}: unknown key(s) {unknown}; expected {TOP_LEVEL_KEYS}")
+    if data.get("format") not in FORMATS:
+        raise LogFormatError(f"{where}: key 'format' must be one of {FORMATS}, got {data.get('format')!r}")
+    data.setdefault("options", {})
+    data.setdefault("validation", {})
+    data["options"] = dict(data["options"] or {})
+    data["validation"] = dict(data["validation"] or {})
+    data["_source"] = where
+    return data

@@ -1,0 +1,55 @@
+"""Figures a person would rather look at than read: signals vs predictions vs ideal (like the paper's Figs. 4-5)
+and NRMSE learning curves."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["plot_predictions", "plot_learning_curves"]
+
+
+def plot_predictions(path: Path, steps: np.ndarray, panels: Sequence[dict], title: str = "") -> Path:
+    """One panel per GVF: its target signal (black), prediction (blue), ideal (dashed green).
+
+    Each panel dict has keys name, signal, prediction, ideal, nrmse (all arrays over ``steps`` but nrmse)."""
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
+    for ax, p in zip(axes[:, 0], panels):
+        ax.step(steps, p["signal"], where="post", color="k", lw=1.0, label=f"signal {p.get('target', '')}")
+        ax.plot(steps, p["prediction"], color="tab:blue", lw=1.4, label="prediction")
+        ax.plot(steps, p["ideal"], color="tab:green", lw=1.4, ls="--", label="ideal")
+        ax.set_ylabel(p["name"], fontsize=9)
+        ax.set_title(f"{p['name']}   NRMSE (2nd half) = {p['nrmse']:.3f}", fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc="upper right", fontsize=8, ncol=3)
+    axes[-1, 0].set_xlabel("step")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_learning_curves(path: Path, curves: Mapping[str, tuple], title: str = "", highlight: Sequence[str] = ()) -> Path:
+    """NRMSE against steps for every GVF; ``curves[name] = (steps, nrmse)``; highlighted names drawn thick."""
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for name, (x, y) in curves.items():
+        hl = name in highlight
+        ax.plot(x, y, lw=2.2 if hl else 0.9, alpha=1.0 if hl else 0.6, label=name)
+    ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_ylabel("NRMSE (window)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, ncol=2, loc="upper right")
+    if title:
+        ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
