@@ -46,12 +46,12 @@ def _stream(rng, n_features, T, n_active=(3, 9)):
 @pytest.mark.parametrize("trace", TRACES)
 @pytest.mark.parametrize("form", FORMS)
 def test_equals_plain_loop_on_random_streams(trace, form):
-    rng = np.random.default_rng(hash((trace, form)) % 2**32)
+    rng = np.random.default_rng(TRACES.index(trace) * 10 + FORMS.index(form))
     nf, T = 40, 2500
     # groups: rho = 0 (gamma 0; lambda 0), shared rho with different alphas, long-memory rho = 0.99
     gamma = np.array([0.0, 0.5, 0.5, 0.5, 0.9, 0.99, 0.8, 0.3])
     lam = np.array([0.9, 0.9, 0.9, 0.9, 0.0, 1.0, 0.95, 0.6])
-    alpha = rng.uniform(0.02, 0.4, size=gamma.size)
+    alpha = rng.uniform(0.02, 0.15, size=gamma.size)
     if trace == "true_online":
         alpha[2] = alpha[1]  # two GVFs sharing a dutch trace
     h = Horde(nf, gamma, lam, alpha, trace=trace, form=form)

@@ -6,6 +6,7 @@ run from the same place shows the runs.  Writes are retried with backoff on sqli
 """
 from __future__ import annotations
 
+import fcntl
 import logging
 import os
 import random
@@ -32,6 +33,22 @@ def resolve_uri(uri: str, base: Path | None = None) -> str:
     if uri.startswith("sqlite:////"):
         Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
     return uri
+
+
+@contextmanager
+def _store_lock(uri: str):
+    """Serialise first access to a sqlite store across processes: MLflow creates and migrates a new database on first
+    use, and two jobs of a parallel sweep doing that at once corrupt the migration."""
+    if not uri.startswith("sqlite:///"):
+        yield
+        return
+    lock_path = Path(uri[len("sqlite:///"):] + ".lock")
+    with open(lock_path, "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def flatten(d, prefix: str = "") -> dict:
@@ -74,7 +91,13 @@ class Tracker:
         os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
         from mlflow.tracking import MlflowClient
 
-        self.client = MlflowClient(tracking_uri=self.uri)
+        with _store_lock(self.uri):
+            self.client = MlflowClient(tracking_uri=self.uri)
+            self.client.search_experiments(max_results=1)  # creates / migrates the store, under the lock
+            self._init_experiment(experiment, artifact_root)
+
+    def _init_experiment(self, experiment: str, artifact_root: str | None) -> None:
+        retries = self.retries
         exp = _retry(lambda: self.client.get_experiment_by_name(experiment), retries)
         if exp is None:
             loc = None
