@@ -35,7 +35,8 @@ W[j] -= da P_t keeps theta_t[j] unchanged.  To keep the scaled quantities well c
 ``rescale_limit`` the epoch E is moved to t: W += a P_t (all features, once per epoch), a *= rho^(t-E), P = 0.
 Nothing is truncated; this reorders floating-point operations only (round-off grows with ``rescale_limit``, which
 is 1e4 for float64, 16 for float32).  Groups with rho = 0 (lambda = 0 or gamma = 0) update their active weights
-directly.
+directly.  The row operations on the active features are fused numba kernels (``kernels.py``): one pass over the
+active rows of W each, with no temporaries.
 """
 from __future__ import annotations
 
@@ -44,6 +45,8 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+
+from .kernels import add_outer, rows_add, rows_add_outer, rows_sum
 
 __all__ = ["Horde", "DivergenceError", "TRACES", "FORMS"]
 
@@ -84,18 +87,9 @@ class _Group:
         self.scale = 1.0  # rho^(t-E)
         self.limit = limit
         self.v_old = np.zeros(n, dtype=np.float64)
-        self.cache = None  # W[cache_idx] and its column sums, kept current between steps
-        self.cache_idx = None
-        self.cache_sum = None
-        self._buf = np.empty((0, n), dtype=np.float64)
-
-    def buffer(self, rows: int) -> np.ndarray:
-        if self._buf.shape[0] < rows:
-            self._buf = np.empty((rows, self._buf.shape[1]), dtype=np.float64)
-        return self._buf[:rows]
 
     def values(self, active: np.ndarray) -> np.ndarray:
-        v = self.W[active].sum(axis=0, dtype=np.float64)
+        v = rows_sum(self.W, active, np.empty(self.W.shape[1]))
         if not self.direct:
             v += self.a[active].sum() * self.P
         return v
@@ -106,17 +100,10 @@ class _Group:
 
     def set_theta(self, theta: np.ndarray) -> None:
         self.W[...] = theta if self.direct else theta - np.outer(self.a, self.P)
-        self.cache = self.cache_idx = None
 
-    def rescale(self, chunk: int = 256) -> None:
+    def rescale(self) -> None:
         """Move the epoch to now: fold a P into W, rescale a, zero P (exact re-parametrisation)."""
-        W, a, P = self.W, self.a, self.P
-        for i in range(0, W.shape[0], chunk):  # in cache-sized blocks, without a (n_features, n) temporary
-            W[i:i + chunk] += np.multiply(a[i:i + chunk, None], P[None, :], out=self.buffer(chunk)[: len(a[i:i + chunk])])
-        if self.cache is not None:
-            aB = a[self.cache_idx]
-            self.cache += np.outer(aB, P)
-            self.cache_sum += aB.sum() * P
+        add_outer(self.W, self.a, self.P)
         self.a *= self.scale
         self.P[:] = 0.0
         self.scale = 1.0
@@ -223,27 +210,15 @@ class Horde:
     def _step_group(self, g: _Group, A, B, c, s) -> np.ndarray:
         dutch = self.trace == "true_online"
         W = g.W
-        # W[A] is gathered once and written back once.  The previous step gathered W[B_prev] and kept it current,
-        # so when this step's A is the previous B (a stream), the gather is free.
-        if g.cache is not None and g.cache_idx.shape == A.shape and np.array_equal(g.cache_idx, A):
-            GA, v_t = g.cache, g.cache_sum.copy()
-        else:
-            GA = W[A]
-            v_t = GA.sum(axis=0, dtype=np.float64)
+        n = W.shape[1]
+        v_t = rows_sum(W, A, np.empty(n))
         alpha_t = g.alpha * s
         if g.direct:  # rho = 0: e_t = alpha_t phi_t exactly; theta += delta e_t (+ the dutch correction)
-            GB = W[B]
-            v_tp1 = GB.sum(axis=0, dtype=np.float64)
-            sum_B = v_tp1.copy()
+            v_tp1 = rows_sum(W, B, np.empty(n))
             delta = g.beta * c + g.gamma * v_tp1 - v_t  # Eqs. 1-2
             # dutch: (delta + V - V_old) alpha_t - alpha_t (V - V_old) = alpha_t delta
-            u = ((alpha_t if dutch else s * g.m) * delta).astype(W.dtype)
-            GA += u
-            W[A] = GA
-            common = np.isin(B, A, assume_unique=True)
-            GB[common] += u  # keep the cached W[B] and its sum current
+            rows_add(W, A, (alpha_t if dutch else s * g.m) * delta)
             g.v_old = v_tp1
-            g.cache, g.cache_idx, g.cache_sum = GB, B, sum_B + np.count_nonzero(common) * u
             return delta
         a, P = g.a, g.P
         aA = a[A]
@@ -252,21 +227,19 @@ class Horde:
         # The bump da of the scaled trace at the active features, and W[A] -= da P_t so theta_t is unchanged.
         if self.trace == "accumulating":  # e_t = rho e_{t-1} + alpha_t phi_t  (Eq. 3; alpha kept in m)
             da = s / sc
-            GA -= da * P
+            rows_add(W, A, -da * P)
             a[A] = aA + da
         elif self.trace == "replacing":  # e_t[j] = alpha_t on A_t
             da = s / sc - aA
-            GA -= np.multiply(da[:, None], P[None, :], out=g.buffer(A.size))
+            rows_add_outer(W, A, -da, P)
             a[A] = s / sc
         else:  # dutch: e_t = rho e_{t-1} + alpha_t (1 - rho e_{t-1}^T phi_t) phi_t, with rho e_{t-1}[j] = sc a_j
             da = alpha_t * (1.0 - sc * aA.sum()) / sc
-            # ... and the direct term of theta_{t+1}: - alpha_t (V_t - V_old) phi_t
-            GA -= da * P + alpha_t * (v_t - g.v_old)
+            # ... together with the direct term of theta_{t+1}: - alpha_t (V_t - V_old) phi_t
+            rows_add(W, A, -(da * P + alpha_t * (v_t - g.v_old)))
             a[A] = aA + da
-        W[A] = GA
-        GB = W[B]  # theta_t[B] = W[B] + a[B] P_t still: the bump left theta_t unchanged
-        sum_B = GB.sum(axis=0, dtype=np.float64)
-        v_tp1 = sum_B + a[B].sum() * P
+        # theta_t[B] = W[B] + a[B] P_t still: the bump left theta_t unchanged
+        v_tp1 = rows_sum(W, B, np.empty(n)) + a[B].sum() * P
         if dutch:  # W[A] already holds theta_{t+1}'s direct term; theta_t^T phi_{t+1} is without it
             v_tp1 += alpha_t * (v_t - g.v_old) * np.count_nonzero(np.isin(B, A, assume_unique=True))
         delta = g.beta * c + g.gamma * v_tp1 - v_t  # Eqs. 1-2
@@ -277,7 +250,6 @@ class Horde:
             k = delta
         # theta_{t+1} = theta_t + m k e_t  <=>  P_{t+1} = P_t + rho^(t-E) m k   (Eq. 4)
         P += (sc * g.m) * k
-        g.cache, g.cache_idx, g.cache_sum = GB, B, sum_B
         g.scale = sc * g.rho
         if g.scale * g.limit < 1.0:
             g.rescale()
