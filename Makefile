@@ -24,6 +24,7 @@ test: install
 
 bench: install
 	$(PY) benchmarks/horde.py --json runs/bench_horde.json
+	@if [ -f benchmarks/sim.py ]; then $(PY) benchmarks/sim.py --json runs/bench_sim.json; fi
 
 clean:
 	rm -rf $(VENV) runs/*  && touch runs/.gitkeep

@@ -6,6 +6,7 @@ defaults:
   - topology: pulses_boosting
   - tracking: sqlite
   - experiment: pulses_boosting
+  - override hydra/help: app
   - _self_
 
 seed: 0
@@ -19,3 +20,8 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  job_logging:
+    formatters:
+      simple:
+        format: "[%(asctime)s] %(message)s"
+        datefmt: "%H:%M:%S"
