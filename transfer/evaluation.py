@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["EPS_TAIL", "ideal_prediction", "valid_mask", "LearningCurve", "learning_curve", "nrmse", "steps_to_within",
+           "mean_ci", "paired_ratios",
            "summarize_curve"]
 
 EPS_TAIL = 0.01
@@ -127,3 +128,24 @@ def summarize_curve(curve: LearningCurve, checkpoints=()) -> dict:
         if y.size and cp <= curve.steps[-1]:
             out[f"at_{int(cp)}"] = float(y[min(i, y.size - 1)])
     return out
+
+
+def mean_ci(values, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and a two-sided Student-t confidence interval of the mean: (mean, low, high).  One value: (v, nan, nan)."""
+    from scipy import stats
+
+    x = np.asarray(values, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    m = float(x.mean())
+    if x.size < 2:
+        return m, float("nan"), float("nan")
+    half = float(stats.t.ppf(0.5 + level / 2, df=x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
+    return m, m - half, m + half
+
+
+def paired_ratios(arm: dict, base: dict) -> dict:
+    """Per pair key (e.g. (real_log, seed)) the ratio arm / base of a learning-speed figure (e.g. AUC of NRMSE);
+    pairs missing on either side are left out."""
+    return {k: arm[k] / base[k] for k in sorted(set(arm) & set(base), key=str) if base[k] and np.isfinite(base[k])}

@@ -157,6 +157,10 @@ class Tracker:
         if self.enabled:
             _retry(lambda: self.client.log_artifact(self.run_id, str(path), artifact_path), self.retries)
 
+    def log_artifacts(self, folder, artifact_path: str | None = None) -> None:
+        if self.enabled:
+            _retry(lambda: self.client.log_artifacts(self.run_id, str(folder), artifact_path), self.retries)
+
     def set_tags(self, tags: Mapping[str, str]) -> None:
         if self.enabled:
             for k, v in tags.items():

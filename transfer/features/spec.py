@@ -152,6 +152,20 @@ class FeatureSpec:
             cols.append(c)
         return np.stack(cols, axis=1)
 
+    @classmethod
+    def from_description(cls, d: dict) -> "FeatureSpec":
+        """Inverse of ``describe()``; checks that the stored sizes match the rebuilt spec."""
+        try:
+            spec = cls([SignalRange(s["name"], float(s["low"]), float(s["high"]), int(s["tiles"]), bool(s.get("single", True)))
+                        for s in d["signals"]], [list(p) for p in d.get("pairs", [])], int(d["tilings"]),
+                       int(d.get("history", 0)), d.get("pair_tiles"))
+        except (KeyError, TypeError) as e:
+            raise ValueError(f"feature spec description: missing or malformed field {e}") from None
+        for k in ("n_features", "n_active"):
+            if k in d and int(d[k]) != getattr(spec, k):
+                raise ValueError(f"feature spec description: {k} = {d[k]} but the spec it describes has {getattr(spec, k)}")
+        return spec
+
     def stepper(self) -> "FeatureStepper":
         """An online encoder that keeps this spec's history buffer."""
         return FeatureStepper(self)

@@ -1,0 +1,181 @@
+"""Advisers: GVFs learned in simulation, frozen, and carried to the real robot (Sherstan & Pilarski, Fig. 6).
+
+An adviser is plain data: its question (GVF names, targets, gammas, form), its feature spec (the signals it reads,
+their ranges and tiling) and its weights.  On disk it is a folder with ``adviser.json`` and ``weights.npz``
+(no pickle anywhere: the weights load with ``allow_pickle=False``, the JSON is checked key by key).
+
+In MLflow it is logged twice by ``log_adviser``: the folder as the run artifact ``adviser`` and, for the model
+registry, an MLflow pyfunc model (defined from code, ``transfer/adviser_model.py``, so nothing is pickled) whose
+``predict`` takes a table of signals and returns the adviser's predictions.  ``load_adviser`` accepts a local path,
+``runs:/RUN_ID/adviser`` or ``models:/NAME/VERSION`` and always reads the plain files.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from .features import FeatureSpec
+from .learners import FORMS, Horde
+
+__all__ = ["Adviser", "AdviserError", "load_adviser", "log_adviser", "ADVISER_FORMAT"]
+
+ADVISER_FORMAT = "gvf-adviser/1"
+
+
+class AdviserError(ValueError):
+    """An adviser that cannot be used: unreadable, inconsistent, or asking for signals the log lacks."""
+
+
+@dataclass
+class Adviser:
+    names: list
+    targets: list
+    gammas: np.ndarray
+    form: str
+    spec: dict  # FeatureSpec.describe()
+    weights: np.ndarray  # (n_gvf, n_features)
+    learner: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.gammas = np.asarray(self.gammas, dtype=np.float64)
+        self.weights = np.asarray(self.weights, dtype=np.float64)
+        n = len(self.names)
+        if not (len(self.targets) == n == self.gammas.size):
+            raise AdviserError(f"adviser: {n} names, {len(self.targets)} targets, {self.gammas.size} gammas")
+        if self.form not in FORMS:
+            raise AdviserError(f"adviser: form must be one of {FORMS}, got '{self.form}'")
+        if np.any((self.gammas < 0) | (self.gammas >= 1)):
+            raise AdviserError(f"adviser: gammas must lie in [0, 1), got {self.gammas.tolist()}")
+        try:
+            fs = FeatureSpec.from_description(self.spec)
+        except ValueError as e:
+            raise AdviserError(f"adviser: {e}") from None
+        if self.weights.shape != (n, fs.n_features):
+            raise AdviserError(f"adviser: weights have shape {self.weights.shape}, but {n} GVFs over the feature spec's "
+                               f"{fs.n_features} features need ({n}, {fs.n_features})")
+        if not np.all(np.isfinite(self.weights)):
+            raise AdviserError("adviser: weights are not finite")
+
+    # ------------------------------------------------------------------------------------------------------------
+    @classmethod
+    def from_horde(cls, horde: Horde, spec: FeatureSpec, targets: Sequence[str], meta: Mapping | None = None):
+        return cls(names=list(horde.names), targets=list(targets), gammas=horde.gamma.copy(), form=horde.form,
+                   spec=spec.describe(), weights=horde.weights.astype(np.float64),
+                   learner={"trace": horde.trace, "lam": horde.lam.tolist(), "alpha": horde.alpha.tolist()},
+                   meta=dict(meta or {}))
+
+    @property
+    def signals(self) -> list:
+        return [s["name"] for s in self.spec["signals"]]
+
+    def feature_spec(self) -> FeatureSpec:
+        return FeatureSpec.from_description(self.spec)
+
+    def check_signals(self, available: Sequence[str], source: str = "the log") -> None:
+        missing = [s for s in self.signals if s not in set(available)]
+        if missing:
+            raise AdviserError(f"adviser {self.names}: its features read {missing}, which {source} does not have "
+                               f"(it has {sorted(available)})")
+
+    def frozen_horde(self) -> Horde:
+        """A Horde with the adviser's weights and alpha = 0: it predicts, it does not learn."""
+        h = Horde(self.weights.shape[1], self.gammas, lam=0.0, alpha=0.0, form=self.form, names=self.names)
+        h.weights = self.weights
+        return h
+
+    def predict_table(self, table: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Frozen predictions theta^T phi_t for every step of a signal table: (T, n_gvf)."""
+        self.check_signals(list(table), "the table")
+        active = self.feature_spec().encode_table(table)
+        # binary features: theta^T phi_t is the sum of the active weights
+        return self.weights.T[active].sum(axis=1)
+
+    # ------------------------------------------------------------------------------------------------------------
+    def save(self, folder) -> Path:
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        np.savez(folder / "weights.npz", weights=self.weights)
+        doc = {"format": ADVISER_FORMAT, "names": self.names, "targets": self.targets, "gammas": self.gammas.tolist(),
+               "form": self.form, "spec": self.spec, "learner": self.learner, "meta": self.meta}
+        (folder / "adviser.json").write_text(json.dumps(doc, indent=1, default=str))
+        return folder
+
+    @classmethod
+    def load(cls, folder) -> "Adviser":
+        folder = Path(folder)
+        js, npz = folder / "adviser.json", folder / "weights.npz"
+        try:
+            doc = json.loads(js.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise AdviserError(f"adviser: cannot read {js}: {e}") from None
+        if not isinstance(doc, dict) or doc.get("format") != ADVISER_FORMAT:
+            raise AdviserError(f"adviser: {js} is not an adviser file (format {ADVISER_FORMAT!r} expected)")
+        missing = [k for k in ("names", "targets", "gammas", "form", "spec") if k not in doc]
+        if missing:
+            raise AdviserError(f"adviser: {js} lacks key(s) {missing}")
+        try:
+            with np.load(npz, allow_pickle=False) as f:
+                weights = np.array(f["weights"])
+        except (OSError, ValueError, KeyError) as e:
+            raise AdviserError(f"adviser: cannot read weights from {npz} (a plain float array, no pickle): {e}") from None
+        return cls(names=list(doc["names"]), targets=list(doc["targets"]), gammas=doc["gammas"], form=doc["form"],
+                   spec=doc["spec"], weights=weights, learner=doc.get("learner", {}), meta=doc.get("meta", {}))
+
+
+def _find_adviser_folder(root: Path) -> Path:
+    if (root / "adviser.json").exists():
+        return root
+    hits = sorted(root.rglob("adviser.json"))
+    if not hits:
+        raise AdviserError(f"adviser: no adviser.json under {root}")
+    return hits[0].parent
+
+
+def load_adviser(uri: str, tracking_uri: str | None = None) -> Adviser:
+    """Load an adviser from a local folder, ``runs:/RUN_ID/adviser`` or ``models:/NAME/VERSION``."""
+    uri = str(uri)
+    if uri.startswith(("runs:/", "models:/", "mlflow-artifacts:/", "file:")):
+        import mlflow
+        from mlflow.exceptions import MlflowException
+
+        if tracking_uri:
+            mlflow.set_tracking_uri(tracking_uri)
+            mlflow.set_registry_uri(tracking_uri)
+        try:
+            local = Path(mlflow.artifacts.download_artifacts(artifact_uri=uri))
+        except (MlflowException, OSError) as e:
+            raise AdviserError(f"adviser: cannot fetch '{uri}' from {tracking_uri or mlflow.get_tracking_uri()}: {e}") from None
+        return Adviser.load(_find_adviser_folder(local))
+    p = Path(uri)
+    if not p.exists():
+        raise AdviserError(f"adviser: '{uri}' is neither a folder nor an MLflow URI (runs:/..., models:/...)")
+    return Adviser.load(_find_adviser_folder(p))
+
+
+def log_adviser(tracker, adviser: Adviser, folder: Path, registered_name: str | None = None) -> dict:
+    """Save the adviser to ``folder``, log it as the run artifact ``adviser`` and as an MLflow pyfunc model
+    (registered under ``registered_name`` when given).  Returns the URIs."""
+    adviser.save(folder)
+    if not tracker.enabled:
+        return {"path": str(folder)}
+    tracker.log_artifacts(folder, "adviser")
+    out = {"path": str(folder), "run_uri": f"runs:/{tracker.run_id}/adviser"}
+    import mlflow
+
+    mlflow.set_tracking_uri(tracker.uri)
+    mlflow.set_registry_uri(tracker.uri)
+    code = Path(__file__).with_name("adviser_model.py")
+    example = {s: [float(x["low"])] for s, x in zip(adviser.signals, adviser.spec["signals"])}
+    with mlflow.start_run(run_id=tracker.run_id):
+        info = mlflow.pyfunc.log_model(name="adviser_model", python_model=str(code), artifacts={"adviser": str(folder)},
+                                       registered_model_name=registered_name,
+                                       input_example=__import__("pandas").DataFrame(example))
+    out["model_uri"] = info.model_uri
+    if registered_name:
+        out["registered"] = f"models:/{registered_name}/{info.registered_model_version}"
+    return out
