@@ -5,6 +5,7 @@ defaults:
   - features: default
   - topology: pulses_boosting
   - tracking: sqlite
+  - adviser: none
   - experiment: pulses_boosting
   - override hydra/help: app
   - _self_

@@ -6,13 +6,13 @@ composed config is typed and closed: an unknown key or a value of the wrong type
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List, Optional
+from typing import Any, List, Optional
 
 from hydra.core.config_store import ConfigStore
 
-from .topology import LayerDef, LearnerDef
+from .topology import FeaturesDef, LayerDef, LearnerDef
 
-__all__ = ["Config", "ExperimentConfig", "FeatureDefaults", "TopologyConfig", "TrackingConfig", "EvaluationConfig",
+__all__ = ["Config", "ExperimentConfig", "QuestionConfig", "AdviserConfig", "TransferConfig", "FeatureDefaults", "TopologyConfig", "TrackingConfig", "EvaluationConfig",
            "PulsesConfig", "PlotConfig", "register"]
 
 
@@ -74,6 +74,38 @@ class PulsesConfig:
 
 
 @dataclass
+class QuestionConfig:
+    """One prediction target of the transfer experiment, asked at several timescales."""
+
+    name: str = ""
+    target: str = ""  # a log column
+    timescales: List[float] = field(default_factory=list)  # steps
+    scale: float = 1.0  # cumulant = target / scale (e.g. 4095: a 0-4095 signal normalised to [0, 1])
+    threshold: Optional[float] = None  # when set: cumulant = 1 if target > threshold else 0 (a boolean question)
+
+
+@dataclass
+class AdviserConfig:
+    arm: str = "none"  # frozen | none | warm_start | ensemble
+    uri: Optional[str] = None  # an existing adviser (folder, runs:/RUN/adviser, models:/NAME/VERSION); else trained
+    ensemble_size: int = 3  # advisers from differently randomised simulations (arm=ensemble)
+    tiles: int = 8  # tile coding of each adviser output as a feature of the real GVFs
+    register: bool = True  # register trained advisers in the MLflow model registry
+
+
+@dataclass
+class TransferConfig:
+    setting: str = "create_transfer"
+    questions: List[QuestionConfig] = field(default_factory=list)
+    features: FeaturesDef = field(default_factory=FeaturesDef)  # the real GVFs' own features (in sim and real logs)
+    sim_duration_s: float = 1200.0  # per simulated session
+    sim_sessions: int = 1  # sessions per adviser
+    checkpoints_s: List[float] = field(default_factory=lambda: [15.0, 60.0, 120.0, 300.0])
+    cache_dir: str = "runs/cache"
+    sweep: Optional[str] = None  # tag grouping the runs of one sweep (default: the Hydra sweep folder's name)
+
+
+@dataclass
 class Config:
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     learner: LearnerDef = field(default_factory=LearnerDef)
@@ -83,6 +115,11 @@ class Config:
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     plot: PlotConfig = field(default_factory=PlotConfig)
     pulses: PulsesConfig = field(default_factory=PulsesConfig)
+    transfer: TransferConfig = field(default_factory=TransferConfig)
+    adviser: AdviserConfig = field(default_factory=AdviserConfig)
+    sim: Any = None  # the simulator's config (conf/sim/*), for experiments that simulate
+    ensemble_domain: Any = None  # the randomised domain of the ensemble's simulations
+    real: Any = None  # the real log: a conf/real/* mapping or format, plus `path`
     seed: int = 0
     progress: bool = True
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 FAMILIES = {
     "pulses": "transfer.experiments.pulses",
+    "transfer": "transfer.experiments.transfer",
 }
 
 __all__ = ["FAMILIES", "run"]

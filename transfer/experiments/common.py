@@ -7,7 +7,7 @@ import logging
 import subprocess
 import time
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -20,7 +20,7 @@ from ..tracking import Tracker, flatten
 
 log = logging.getLogger(__name__)
 
-__all__ = ["build_topology", "evaluate", "run_topology_experiment", "git_commit"]
+__all__ = ["build_topology", "evaluate", "run_topology_experiment", "git_commit", "tracker_for"]
 
 
 def git_commit() -> str:
@@ -38,51 +38,68 @@ def build_topology(cfg, recorded, signal_ranges) -> Topology:
                     feature_defaults=OmegaConf.to_container(cfg.features))
 
 
-def evaluate(topology: Topology, table: Mapping[str, np.ndarray], Y: np.ndarray, window: int, checkpoints,
-             eps_tail: float):
-    """Per GVF: ideal, mask, learning curve, summaries.  Returns (metrics, per-GVF details)."""
+def evaluate(topology: Topology, table: Mapping[str, np.ndarray], Y: np.ndarray, window: int,
+             checkpoints: Mapping[str, int], eps_tail: float, only: Sequence[str] | None = None):
+    """Per GVF (or only the named ones): ideal, mask, learning curve, summaries; ``checkpoints`` maps a label to a
+    step.  Returns (metrics, per-GVF details)."""
     T = Y.shape[0]
     col = {n: i for i, n in enumerate(topology.names)}
     metrics, details = {}, {}
     for j, g in enumerate(topology.gvfs):
+        if only is not None and g.name not in only:
+            continue
         c = Y[:, col[g.target]] if g.target in col else np.asarray(table[g.target], dtype=np.float64)
         ideal = ideal_prediction(c, g.gamma, g.form)
         mask = valid_mask(T, g.gamma, eps_tail)
         curve = learning_curve(Y[:, j], ideal, mask, window)
-        s = summarize_curve(curve, checkpoints)
+        s = summarize_curve(curve, list(checkpoints.values()))
         metrics[f"nrmse/{g.name}"] = nrmse(Y[:, j], ideal, mask, start=T // 2, scale=curve.scale)
         metrics[f"auc_nrmse/{g.name}"] = s["auc"]
         metrics[f"steps_to_10pct/{g.name}"] = s["steps_to_10pct"]
-        for k, v in s.items():
-            if k.startswith("at_"):
-                metrics[f"nrmse_{k}/{g.name}"] = v
+        for label, step in checkpoints.items():
+            if f"at_{int(step)}" in s:
+                metrics[f"nrmse_at_{label}/{g.name}"] = s[f"at_{int(step)}"]
         details[g.name] = {"signal": c, "ideal": ideal, "mask": mask, "curve": curve, "target": g.target}
     return metrics, details
 
 
+def tracker_for(cfg, name: str | None = None) -> Tracker:
+    tr = cfg.tracking
+    return Tracker(tr.uri, tr.experiment_name or name or cfg.experiment.name, tr.artifact_root, enabled=tr.enabled,
+                   retries=tr.retries)
+
+
 def run_topology_experiment(cfg, table: Mapping[str, np.ndarray], signal_ranges, out_dir: Path,
-                            extra_tags: Mapping[str, str] | None = None) -> dict:
-    """Learn ``cfg.topology`` online on ``table``; evaluate, track, plot; return the metrics (also in summary.json)."""
+                            extra_tags: Mapping[str, str] | None = None, topology: Topology | None = None,
+                            hordes: list | None = None, run_name: str | None = None,
+                            checkpoints: Mapping[str, int] | None = None, extra_metrics: Mapping | None = None,
+                            tracker: Tracker | None = None, evaluate_only: Sequence[str] | None = None) -> dict:
+    """Learn ``cfg.topology`` (or ``topology``, with optional pre-built ``hordes``) online on ``table``; evaluate,
+    track, plot; return the metrics (also in summary.json).  ``checkpoints`` maps labels to steps (default: the
+    steps of ``cfg.evaluation.checkpoints``)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     name = cfg.experiment.name
-    topology = build_topology(cfg, recorded=list(table), signal_ranges=signal_ranges)
+    if topology is None:
+        topology = build_topology(cfg, recorded=list(table), signal_ranges=signal_ranges)
     topology.check_table(table)  # NaN / missing signals stop here, before any learning
-    tr = cfg.tracking
-    tracker = Tracker(tr.uri, tr.experiment_name or name, tr.artifact_root, enabled=tr.enabled, retries=tr.retries)
-    run_name = tr.run_name or f"{name}-seed{cfg.seed}"
+    tracker = tracker or tracker_for(cfg)
+    run_name = run_name or cfg.tracking.run_name or f"{name}-seed{cfg.seed}"
     tags = {"experiment": name, "family": cfg.experiment.family, "seed": str(cfg.seed), "git_commit": git_commit(),
             **(extra_tags or {})}
     resolved = OmegaConf.to_container(cfg, resolve=True)
+    ev = cfg.evaluation
+    if checkpoints is None:
+        checkpoints = {str(int(c)): int(c) for c in ev.checkpoints}
     with tracker.run(run_name, tags):
         tracker.log_params(flatten(resolved))
         t0 = time.perf_counter()
-        result = topology.run(table, progress=cfg.progress)
+        result = topology.run(table, progress=cfg.progress, hordes=hordes)
         learn_s = time.perf_counter() - t0
         Y = result.predictions
         T = Y.shape[0]
-        ev = cfg.evaluation
-        metrics, details = evaluate(topology, table, Y, ev.window, list(ev.checkpoints), ev.eps_tail)
+        metrics, details = evaluate(topology, table, Y, ev.window, checkpoints, ev.eps_tail, only=evaluate_only)
+        metrics.update(extra_metrics or {})
         for k, v in result.clipped.items():
             metrics[f"clipped/{k}"] = v / T
         metrics["perf/steps_per_s"] = (T - 1) / learn_s
@@ -95,7 +112,8 @@ def run_topology_experiment(cfg, table: Mapping[str, np.ndarray], signal_ranges,
         frame.update({n: np.asarray(table[n], dtype=np.float64) for n in table})
         for j, n in enumerate(result.names):
             frame[f"pred/{n}"] = Y[:, j]
-            frame[f"ideal/{n}"] = details[n]["ideal"]
+            if n in details:
+                frame[f"ideal/{n}"] = details[n]["ideal"]
         pred_path = out_dir / "predictions.parquet"
         pd.DataFrame(frame).to_parquet(pred_path, index=False)
         plot_path = out_dir / f"{name}_predictions.png"

@@ -1,0 +1,55 @@
+# @package _global_
+# The real-data setting: a Create 2 spinning near a wall (the protocol of the real Roomba logs of
+# ../shared/real/clemson-roomba-lightbump); each light-bump signal, normalised to [0, 1], 8 and 32 steps ahead
+# (instantaneous form).  Real data: one of those logs per run, through the clemson_lightbump mapping:
+#   python -m transfer.app experiment=lightbump_transfer adviser=frozen real.path=.../LightBump_R3_wall_1.txt
+defaults:
+  - /sim/robot@sim.robot: create2
+  - /sim/arena@sim.arena: wall
+  - /sim/behaviour@sim.behaviour: spin_constant
+  - /sim/domain@sim.domain: nominal
+  - /sim/physics@sim.physics: default
+  - /sim/domain@ensemble_domain: randomized
+  - /real: clemson_lightbump
+
+experiment:
+  name: lightbump_transfer
+  family: transfer
+  description: "sim-trained light-bump advisers on real Roomba logs"
+  headline: [light_bump_left_8, light_bump_front_left_8, light_bump_center_left_8]
+learner:
+  form: instantaneous
+  lam: 0.9
+  alpha: 0.1
+evaluation:
+  window: 100
+transfer:
+  setting: lightbump_transfer
+  sim_duration_s: 180.0
+  sim_sessions: 1
+  questions:
+    - {name: light_bump_left, target: light_bump_left_signal, timescales: [8, 32], scale: 4095}
+    - {name: light_bump_front_left, target: light_bump_front_left_signal, timescales: [8, 32], scale: 4095}
+    - {name: light_bump_center_left, target: light_bump_center_left_signal, timescales: [8, 32], scale: 4095}
+    - {name: light_bump_center_right, target: light_bump_center_right_signal, timescales: [8, 32], scale: 4095}
+    - {name: light_bump_front_right, target: light_bump_front_right_signal, timescales: [8, 32], scale: 4095}
+    - {name: light_bump_right, target: light_bump_right_signal, timescales: [8, 32], scale: 4095}
+  features:
+    signals:
+      - {name: light_bump_left_signal}
+      - {name: light_bump_front_left_signal}
+      - {name: light_bump_center_left_signal}
+      - {name: light_bump_center_right_signal}
+      - {name: light_bump_front_right_signal}
+      - {name: light_bump_right_signal}
+    pairs:
+      - [light_bump_left_signal, light_bump_front_left_signal]
+      - [light_bump_front_left_signal, light_bump_center_left_signal]
+      - [light_bump_center_left_signal, light_bump_center_right_signal]
+      - [light_bump_center_right_signal, light_bump_front_right_signal]
+      - [light_bump_front_right_signal, light_bump_right_signal]
+    tilings: 4
+    tiles: 8
+    history: 0
+plot:
+  gvfs: [light_bump_left_8, light_bump_center_right_32, light_bump_right_8]
