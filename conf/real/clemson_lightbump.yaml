@@ -34,7 +34,7 @@ options:
 validation:
   period: null            # median time step (~15.6 ms)
   gap_periods: 4
-  stuck_s: 10.0
+  stuck_s: 2.0             # real IR signals are noisy: one value held 2 s is suspicious
   required: [light_bump_left_signal, light_bump_front_left_signal, light_bump_center_left_signal,
              light_bump_center_right_signal, light_bump_front_right_signal, light_bump_right_signal,
              left_encoder_counts, right_encoder_counts]

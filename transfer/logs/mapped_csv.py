@@ -55,7 +55,8 @@ _OPTION_KEYS = {"delimiter", "skip_initial_space", "line_terminator", "comment",
                 "units", "scale", "time_origin", "bit_fields", "wrap", "wheel_speeds_from_encoders"}
 
 
-def _records(text: str, terminator: str, comment: str | None, skip_rows: int) -> tuple[list[str], list[int]]:
+def _records(text: str, terminator: str, comment: str | None, skip_rows: int,
+             where: str) -> tuple[list[str], list[int]]:
     """Split text into stripped records and the 1-based line number each starts on."""
     records, lines = [], []
     line = 1
@@ -64,8 +65,12 @@ def _records(text: str, terminator: str, comment: str | None, skip_rows: int) ->
         stripped = piece.strip()
         lead = len(piece) - len(piece.lstrip())
         if stripped and not (comment and stripped.startswith(comment)):
+            first = line + piece.count("\n", 0, lead)
+            if "\n" in stripped or "\r" in stripped:
+                raise LogFormatError(f"{where}: line {first}: expected each record to end with {terminator!r} "
+                                     f"before the line break")
             records.append(stripped)
-            lines.append(line + piece.count("\n", 0, lead))
+            lines.append(first)
         line += piece.count("\n") + newlines_in_terminator
     return records[skip_rows:], lines[skip_rows:]
 
@@ -157,7 +162,7 @@ def read_mapped_csv(path: str | Path, mapping: Mapping[str, Any]) -> tuple[pd.Da
     except (OSError, UnicodeDecodeError) as exc:
         raise LogFormatError(f"{path}: cannot read as text ({exc})") from exc
     records, lines = _records(text, opts.get("line_terminator", "\n"), opts.get("comment", "#"),
-                              int(opts.get("skip_rows", 0)))
+                              int(opts.get("skip_rows", 0)), where)
     rows = _split(records, opts.get("delimiter", ","), bool(opts.get("skip_initial_space", True)))
     header = None
     if opts.get("header", False):

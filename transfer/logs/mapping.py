@@ -45,11 +45,16 @@ def available_mappings(conf_dir: Path = CONF_DIR) -> list[str]:
 
 
 def load_mapping(mapping: str | Path | Mapping[str, Any], conf_dir: Path = CONF_DIR) -> dict[str, Any]:
-    """A mapping as a dict, from its name in ``conf/real``, a YAML path, or a dict (checked).
+    """A mapping as a dict, from its name in ``conf/real``, a YAML path, or a dict / OmegaConf node.
 
-    Unknown top-level keys, an unknown format or a name that is not in ``conf/real`` raise
-    :class:`LogFormatError` naming the file.
+    Absent keys default to null (``options``/``validation`` to empty).  Unknown top-level keys,
+    an unknown format or a name that is not in ``conf/real`` raise :class:`LogFormatError`
+    naming the file.
     """
+    if type(mapping).__name__ == "DictConfig":       # a Hydra/OmegaConf node, e.g. cfg.real
+        from omegaconf import OmegaConf
+
+        mapping = OmegaConf.to_container(mapping, resolve=True)
     if isinstance(mapping, Mapping):
         where, data = "<mapping dict>", dict(mapping)
     else:
@@ -71,6 +76,8 @@ def load_mapping(mapping: str | Path | Mapping[str, Any], conf_dir: Path = CONF_
         raise LogFormatError(f"{where}: unknown key(s) {unknown}; expected {TOP_LEVEL_KEYS}")
     if data.get("format") not in FORMATS:
         raise LogFormatError(f"{where}: key 'format' must be one of {FORMATS}, got {data.get('format')!r}")
+    for key in ("path", "robot", "description"):
+        data.setdefault(key, None)
     data.setdefault("options", {})
     data.setdefault("validation", {})
     data["options"] = dict(data["options"] or {})

@@ -15,8 +15,9 @@ ids (0-6, 100, 101, 106, 107) are expanded into their member packets.
 
 Parsing (:func:`scan_frames`) resynchronises after garbage: a frame is accepted only when its
 header, its id list (known ids whose sizes add up to exactly ``n``) and its checksum all fit.
-Well-formed frames with a bad checksum and frames cut short (by the end of the capture or by the
-next valid frame) are rejected and counted; the bytes outside accepted frames are counted too.
+Rejected and counted: frames with a bad checksum (well-formed, or of a neighbouring frame's
+length with a damaged id byte) and frames cut short (by the end of the capture or by the next
+valid frame); the bytes outside accepted frames are counted too.
 
 Time comes either from a sidecar of host receive times (``<capture>.times.csv``: lines
 ``byte_offset,t`` -- at host time ``t`` the bytes from ``byte_offset`` on had arrived; a frame
@@ -208,7 +209,8 @@ def scan_frames(data: bytes) -> ScanResult:
     index_of: dict[tuple[int, ...], int] = {}
     starts: list[int] = []
     which: list[int] = []
-    bad, bad_until = 0, -1
+    bad_spans: list[tuple[int, int]] = []
+    bad_until = -1
     last: int | None = None
     i = data.find(header)
     while i != -1 and i + 1 < size:
@@ -230,7 +232,7 @@ def scan_frames(data: bytes) -> ScanResult:
                 layouts.append(Layout.from_ids(ids))
         if (csum[end] - csum[i]) & 0xFF:
             if i >= bad_until:
-                bad += 1
+                bad_spans.append((i, end))
                 bad_until = end
             i = data.find(header, i + 1)
             continue
@@ -238,14 +240,29 @@ def scan_frames(data: bytes) -> ScanResult:
         which.append(k)
         last = k
         i = data.find(header, end)
-    result = ScanResult(size, np.array(starts, dtype=np.int64), np.array(which, dtype=np.int64), layouts, bad)
+    result = ScanResult(size, np.array(starts, dtype=np.int64), np.array(which, dtype=np.int64), layouts)
     ends = result.starts + result.lengths
     result.outside_bytes = int(size - (ends - result.starts).sum())
-    gap_starts = np.concatenate(([0], ends))
-    gap_ends = np.concatenate((result.starts, [size]))
-    for g0, g1 in zip(gap_starts.tolist(), gap_ends.tolist()):
-        if g1 > g0 and data[g0] == HEADER and (g0 + 1 >= size or g0 + 3 + data[g0 + 1] > g1):
+    # A rejected frame that the next accepted frame starts inside was cut short, not corrupted.
+    for s, e in bad_spans:
+        k = int(np.searchsorted(result.starts, s, side="right"))
+        if k < result.n_frames and result.starts[k] < e:
             result.truncated += 1
+        else:
+            result.bad_checksum += 1
+    # A header at the start of a gap: a frame running past the gap was cut short; one of the
+    # length of a neighbouring frame, with a damaged id byte, is a corrupted frame.
+    rejected = {s for s, _ in bad_spans}
+    lengths = result.lengths.tolist()
+    gap_starts = [0] + ends.tolist()
+    gap_ends = result.starts.tolist() + [size]
+    for k, (g0, g1) in enumerate(zip(gap_starts, gap_ends)):
+        if g1 <= g0 or g0 in rejected or data[g0] != HEADER:
+            continue
+        if g0 + 1 >= size or g0 + 3 + data[g0 + 1] > g1:
+            result.truncated += 1
+        elif data[g0 + 1] + 3 in lengths[max(k - 1, 0):k + 1]:
+            result.bad_checksum += 1
     return result
 
 
@@ -313,7 +330,9 @@ def _read_sidecar(path: Path) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
         if line.startswith("# metadata:"):
             try:
                 meta = json.loads(line.split(":", 1)[1])
-            except json.JSONDecodeError as exc:
+                if not isinstance(meta, dict):
+                    raise ValueError(f"expected a JSON object, got {type(meta).__name__}")
+            except ValueError as exc:
                 raise LogFormatError(f"{path}: line {body_start + 1}: expected '# metadata: <json>' ({exc})") from exc
     else:
         body_start = len(lines)
@@ -434,6 +453,8 @@ def encode_frames(df: pd.DataFrame, packets: Iterable[int] | None = None) -> tup
             if name in _ENCODER_COLUMNS:
                 value = wrap_counter(value, 16, signed=True)
             value = np.asarray(value)
+            if value.dtype == bool:
+                value = value.astype(np.int64)
             if not np.issubdtype(value.dtype, np.integer):
                 raise LogFormatError(f"column {name!r} (packet {pid}) must hold integers, got dtype {value.dtype}")
         bits = 8 * packet.size

@@ -395,15 +395,20 @@ def read_parquet(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     path = Path(path)
     try:
         table = pq.read_table(path)
-    except (OSError, pa.ArrowException) as exc:
-        raise LogFormatError(f"{path}: not a readable Parquet file ({exc})") from exc
+        df = table.to_pandas()
+    except (OSError, pa.ArrowException, ValueError, KeyError, TypeError) as exc:
+        raise LogFormatError(f"{path}: not a readable Parquet file ({type(exc).__name__}: {exc})") from exc
     raw = (table.schema.metadata or {}).get(METADATA_KEY)
     if raw is None:
         meta = _full_metadata({"source_format": "parquet", "source_file": str(path)})
     else:
         try:
-            meta = _full_metadata(json.loads(raw))
-        except json.JSONDecodeError as exc:
+            stored = json.loads(raw)
+            if not isinstance(stored, dict):
+                raise ValueError(f"expected a JSON object, got {type(stored).__name__}")
+            meta = _full_metadata(stored)
+        except ValueError as exc:
             raise LogFormatError(f"{path}: metadata key {METADATA_KEY.decode()!r} is not valid JSON ({exc})") from exc
-    df = table.to_pandas()
+        if not isinstance(meta.get("robot"), (str, type(None))) or meta.get("robot") not in (None, *ROBOTS):
+            raise LogFormatError(f"{path}: metadata 'robot' must be one of {ROBOTS} or null, got {meta.get('robot')!r}")
     return conform(df, robot=meta.get("robot"), source=str(path)), meta

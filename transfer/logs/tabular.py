@@ -55,7 +55,9 @@ def read_csv(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any], int]:
         if lines[skip].startswith(METADATA_PREFIX):
             try:
                 meta = json.loads(lines[skip][len(METADATA_PREFIX):])
-            except json.JSONDecodeError as exc:
+                if not isinstance(meta, dict):
+                    raise ValueError(f"expected a JSON object, got {type(meta).__name__}")
+            except ValueError as exc:
                 raise LogFormatError(f"{path}: line {skip + 1}: expected '{METADATA_PREFIX} <json>' ({exc})") from exc
         skip += 1
     try:
