@@ -17,7 +17,8 @@ Modules (data flows top to bottom):
   logs), ``wander``.
 * :mod:`sim.simulation` -- one simulation (one PyBullet client): the stepping loop, raw buffers, the log table.
 * :mod:`sim.record` / :mod:`sim.snapshot` -- the two Hydra apps (``python -m sim.record``, ``python -m sim.snapshot``),
-  thin wrappers over :func:`sim.record.record` and :func:`sim.snapshot.snapshot`.
+  thin wrappers over :func:`sim.record.record` and :func:`sim.snapshot.snapshot`; :mod:`sim.cli` lets their command
+  lines say ``robot=create2`` for ``sim/robot=create2``.
 
 Every PyBullet call passes ``physicsClientId``, so several simulations can run in one process.
 """

@@ -103,6 +103,8 @@ class TransferConfig:
     checkpoints_s: List[float] = field(default_factory=lambda: [15.0, 60.0, 120.0, 300.0])
     cache_dir: str = "runs/cache"
     sweep: Optional[str] = None  # tag grouping the runs of one sweep (default: the Hydra sweep folder's name)
+    real_max_s: Optional[float] = None  # learn from the first seconds of the real log only
+    arms: List[str] = field(default_factory=lambda: ["none", "frozen"])  # the arms experiment=smoke runs in-process
 
 
 @dataclass

@@ -8,6 +8,8 @@ from pathlib import Path
 FAMILIES = {
     "pulses": "transfer.experiments.pulses",
     "transfer": "transfer.experiments.transfer",
+    "smoke": "transfer.experiments.smoke",
+    "create_multilayer": "transfer.experiments.create_multilayer",
 }
 
 __all__ = ["FAMILIES", "run"]

@@ -224,6 +224,9 @@ def load_real(cfg):
     path = Path(node["path"])
     mapping = node if "options" in node else None
     table, report = load_log(path, format=None if mapping else node.get("format"), mapping=mapping)
+    if cfg.transfer.real_max_s is not None:
+        t = table["t"].to_numpy(dtype=float)
+        table = table[t - t[0] <= float(cfg.transfer.real_max_s)].reset_index(drop=True)
     return table, report, path
 
 

@@ -1,0 +1,200 @@
+"""IR sensors in Open Interface units: ray geometry (:class:`SensorRig`) and the signal models (:class:`SensorModel`).
+
+Every sensor is a handful of rays cast with one ``rayTestBatch`` per packet:
+
+* a cliff sensor: ``robot.cliff_footprint_rays`` rays straight down from the sensor (its centre and a ring of radius
+  ``robot.cliff_footprint_radius``), ``domain.cliff.reach`` long: the mean reflectance under a small footprint;
+* the wall sensor and each light bump: ``robot.ir_beam_rays`` horizontal rays fanned over
+  +-``robot.ir_beam_half_angle_deg`` about the beam axis, ``domain.<kind>.reach`` long.
+
+During the run only the rays' hit fractions and hit bodies are kept (with the robot's pose); :class:`SensorModel`
+turns a block of packets into signals afterwards, vectorised: the material under each hit (the floor map for the
+floor, the body's material otherwise), its reflectance, the range curve, per-sensor gain and offset, noise,
+quantisation to 0..4095, thresholds, latency.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .arena import ArenaBodies, ArenaLayout
+from .config import DomainConfig, ResponseConfig, RobotConfig
+
+__all__ = ["RangeCurve", "SensorRig", "SensorModel", "quat_to_matrix", "OI_MAX"]
+
+OI_MAX = 4095
+
+
+class RangeCurve:
+    """``curve(d)`` of :class:`sim.config.ResponseConfig`: 1 at d=0, smooth, 0 at and beyond ``reach``."""
+
+    def __init__(self, resp: ResponseConfig):
+        self.d0, self.exp, self.reach = resp.d0, resp.exponent, resp.reach
+        self._c_r = 1.0 / (1.0 + (self.reach / self.d0) ** self.exp)
+        self.ref = float(self(np.asarray([resp.ref_distance]))[0])
+
+    def __call__(self, d: np.ndarray) -> np.ndarray:
+        raw = 1.0 / (1.0 + (np.maximum(d, 0.0) / self.d0) ** self.exp)
+        return np.where(d < self.reach, (raw - self._c_r) / (1.0 - self._c_r), 0.0)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions (x, y, z, w) -> (..., 3, 3) rotation matrices."""
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    m = np.empty(q.shape[:-1] + (3, 3))
+    m[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    m[..., 0, 1] = 2 * (x * y - z * w)
+    m[..., 0, 2] = 2 * (x * z + y * w)
+    m[..., 1, 0] = 2 * (x * y + z * w)
+    m[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    m[..., 1, 2] = 2 * (y * z - x * w)
+    m[..., 2, 0] = 2 * (x * z - y * w)
+    m[..., 2, 1] = 2 * (y * z + x * w)
+    m[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return m
+
+
+@dataclass
+class _Group:
+    kind: str  # cliff | wall | light_bump
+    names: list[str]
+    rays: slice  # into the rig's ray arrays
+    sensor_of_ray: np.ndarray  # (n_rays,) index into names
+    reach: float
+
+
+class SensorRig:
+    """All rays of all sensors, in the robot's centre-of-mass frame (the frame PyBullet reports the base pose in).
+
+    ``local`` is a (2R, 3) array: R ray starts, then R ray ends; ``world(pos, rot)`` maps it for one packet.
+    """
+
+    def __init__(self, robot: RobotConfig, domain: DomainConfig, com_offset):
+        starts, ends, groups = [], [], []
+
+        def add(kind, names, rays_per_sensor, make, reach):
+            first = len(starts)
+            owner = []
+            for i, s in enumerate(rays_per_sensor):
+                for a, b in make(s):
+                    starts.append(a)
+                    ends.append(b)
+                    owner.append(i)
+            groups.append(_Group(kind, names, slice(first, len(starts)), np.asarray(owner, dtype=np.int64), reach))
+
+        n_fp, rho = robot.cliff_footprint_rays, robot.cliff_footprint_radius
+        reach_c = domain.cliff.reach
+
+        def cliff_rays(s):
+            pts = [(s.x, s.y)] + [(s.x + rho * math.cos(2 * math.pi * k / (n_fp - 1)),
+                                   s.y + rho * math.sin(2 * math.pi * k / (n_fp - 1))) for k in range(n_fp - 1)]
+            return [((x, y, s.z), (x, y, s.z - reach_c)) for x, y in pts]
+
+        add("cliff", [s.name for s in robot.cliff_sensors], robot.cliff_sensors, cliff_rays, reach_c)
+
+        n_b, half = robot.ir_beam_rays, math.radians(robot.ir_beam_half_angle_deg)
+        offsets = [0.0] if n_b == 1 else list(np.linspace(-half, half, n_b))
+
+        def beam(reach):
+            def rays(s):
+                yaw = math.radians(s.yaw_deg)
+                return [((s.x, s.y, s.z), (s.x + reach * math.cos(yaw + o), s.y + reach * math.sin(yaw + o), s.z))
+                        for o in offsets]
+            return rays
+
+        if robot.wall_sensor is not None:
+            add("wall", ["wall"], [robot.wall_sensor], beam(domain.wall.reach), domain.wall.reach)
+        if robot.light_bumps:
+            add("light_bump", [s.name for s in robot.light_bumps], robot.light_bumps,
+                beam(domain.light_bump.reach), domain.light_bump.reach)
+
+        com = np.asarray(com_offset, dtype=np.float64)
+        self.starts = np.asarray(starts, dtype=np.float64)  # robot frame
+        self.ends = np.asarray(ends, dtype=np.float64)
+        self.local = np.vstack([self.starts, self.ends]) - com  # COM frame
+        self.n_rays = len(starts)
+        self.groups = {g.kind: g for g in groups}
+        self.lengths = np.linalg.norm(self.ends - self.starts, axis=1)
+
+    def world(self, pos, rot: np.ndarray) -> list:
+        """Ray starts and ends in the world for a COM pose; a list of 2R [x, y, z] (what rayTestBatch takes)."""
+        return (self.local @ rot.T + pos).tolist()
+
+    def world_block(self, pos: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T, R, 3) world starts and ends for T COM poses."""
+        rot = quat_to_matrix(quat)  # (T, 3, 3)
+        w = np.einsum("tij,rj->tri", rot, self.local) + pos[:, None, :]
+        return w[:, : self.n_rays], w[:, self.n_rays:]
+
+
+class _Delay:
+    """Delays a stream of rows by ``k`` packets across blocks (the first value repeats at the start)."""
+
+    def __init__(self, k: int):
+        self.k = k
+        self.hist = None
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if self.k == 0 or len(x) == 0:
+            return x
+        if self.hist is None:
+            self.hist = np.repeat(x[:1], self.k, axis=0)
+        cat = np.concatenate([self.hist, x], axis=0)
+        self.hist = cat[-self.k:]
+        return cat[: len(x)]
+
+
+class SensorModel:
+    """Raw ray hits of a block of packets -> OI signals and bits.  Stateful (noise stream, latency buffers)."""
+
+    def __init__(self, robot: RobotConfig, domain: DomainConfig, lay: ArenaLayout, bodies: ArenaBodies,
+                 rig: SensorRig, rng: np.random.Generator):
+        self.rig, self.lay, self.bodies, self.rng = rig, lay, bodies, rng
+        refl = np.zeros(len(lay.floor.materials) + 1)  # last entry: nothing hit
+        for i, name in enumerate(lay.floor.materials):
+            refl[i] = domain.reflectance.get(name, 0.0)
+        self.reflectance = refl
+        self.responses = {"cliff": domain.cliff, "wall": domain.wall, "light_bump": domain.light_bump}
+        self.curves = {k: RangeCurve(v) for k, v in self.responses.items()}
+        self.delays = {k: _Delay(v.latency_packets) for k, v in self.responses.items() if k in rig.groups}
+
+    def surface_reflectance(self, frac: np.ndarray, uid: np.ndarray, starts: np.ndarray, ends: np.ndarray):
+        """Reflectance of what each ray hit (0 for nothing); arrays (T, R)."""
+        table = self.bodies.material_of_uid
+        mat = table[np.clip(uid + 1, 0, len(table) - 1)].astype(np.int64)
+        on_floor = mat == ArenaBodies.FLOOR
+        if on_floor.any():
+            hit = starts[on_floor] + frac[on_floor][:, None] * (ends[on_floor] - starts[on_floor])
+            mat[on_floor] = self.lay.floor.material_at(hit[:, 0], hit[:, 1])
+        mat[mat == ArenaBodies.NOTHING] = len(self.reflectance) - 1
+        return self.reflectance[mat]
+
+    def process(self, pos: np.ndarray, quat: np.ndarray, frac: np.ndarray, uid: np.ndarray) -> dict:
+        """Signals for T packets: {'cliff': (T, 4) ints, 'cliff_bits': bools, 'wall': (T, 1), 'light_bump': (T, 6),
+        'light_bump_bits'}, sensors in the order of the robot config."""
+        starts, ends = self.rig.world_block(pos, quat)
+        refl = self.surface_reflectance(frac, uid, starts, ends)
+        dist = frac * self.rig.lengths[None, :]
+        out = {}
+        for kind, g in self.rig.groups.items():
+            resp, curve = self.responses[kind], self.curves[kind]
+            per_ray = refl[:, g.rays] * curve(dist[:, g.rays])
+            n = len(g.names)
+            counts = np.bincount(g.sensor_of_ray, minlength=n)
+            mean = np.stack([per_ray[:, g.sensor_of_ray == i].sum(axis=1) / counts[i] for i in range(n)], axis=1)
+            gains = np.asarray([resp.sensor_gain.get(name, 1.0) for name in g.names])
+            sig = resp.offset + resp.gain * gains[None, :] * mean / curve.ref
+            if resp.noise_rel > 0:
+                sig = sig * (1.0 + resp.noise_rel * self.rng.standard_normal(sig.shape))
+            if resp.noise_std > 0:
+                sig = sig + resp.noise_std * self.rng.standard_normal(sig.shape)
+            sig = np.clip(np.rint(sig), 0, OI_MAX).astype(np.int64)
+            sig = self.delays[kind](sig)
+            out[kind] = sig
+            if kind == "cliff":
+                out["cliff_bits"] = sig < resp.threshold
+            elif kind == "light_bump":
+                out["light_bump_bits"] = sig > resp.threshold
+        return out

@@ -1,0 +1,260 @@
+"""One simulation (one PyBullet client): build the scene, step it, and turn what was sampled into a robot log.
+
+The hot loop does per packet: maybe a motor command (only when the command changes, or while a velocity lag
+settles), one ``stepSimulation`` (which runs ``stream_period_s / step_s`` physics sub-steps inside PyBullet), the
+base pose, one ``rayTestBatch`` with every ray of every sensor, the wheel joint states and the body's contacts.
+Nothing else: the sensor models, odometry and the table are computed afterwards, block by block, with numpy.
+A closed-loop behaviour (``wander``) needs the sensors at once, so it runs in blocks of one packet (slower).
+
+Randomness: one :class:`numpy.random.SeedSequence` from ``seed`` is split into independent streams for domain
+randomisation, the behaviour, sensor noise and the stream (jitter, drops); the arena layout has its own seed.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import time
+
+import numpy as np
+import pandas as pd
+import pybullet as p
+from tqdm.auto import tqdm
+
+from . import arena as arena_mod
+from .behaviour import make_behaviour
+from .config import ConfigError, DomainConfig, SimConfig, load
+from .oi import Odometry, requested_drive
+from .robot import Robot
+from .sensors import SensorModel, SensorRig, quat_to_matrix
+
+__all__ = ["Simulation", "randomize_domain", "CLIFF_COLUMNS", "LIGHT_BUMP_COLUMNS"]
+
+CLIFF_COLUMNS = {"left": "cliff_left", "front_left": "cliff_front_left", "front_right": "cliff_front_right",
+                 "right": "cliff_right"}
+LIGHT_BUMP_COLUMNS = {n: n for n in ("left", "front_left", "center_left", "center_right", "front_right", "right")}
+
+
+def randomize_domain(domain: DomainConfig, rng: np.random.Generator) -> DomainConfig:
+    """A copy of ``domain`` with every ``domain.randomize`` setting drawn uniformly from its [low, high]."""
+    if not domain.randomize:
+        return domain
+    out = copy.deepcopy(domain)
+    for path in sorted(out.randomize):
+        lo, hi = out.randomize[path]
+        obj = out
+        parts = path.split(".")
+        for part in parts[:-1]:
+            obj = obj[part] if isinstance(obj, dict) else getattr(obj, part)
+        value = float(rng.uniform(lo, hi))
+        leaf = parts[-1]
+        if isinstance(obj, dict):
+            obj[leaf] = value
+        else:
+            old = getattr(obj, leaf)
+            setattr(obj, leaf, int(round(value)) if isinstance(old, int) else value)
+    return out
+
+
+class Simulation:
+    """A robot in an arena in its own PyBullet client (``cfg.gui``: a window, else DIRECT).  Use as a context
+    manager, or call :meth:`close`."""
+
+    def __init__(self, cfg, render: bool = False):
+        self.cfg: SimConfig = load(cfg)
+        cfg = self.cfg
+        self.period = cfg.physics.stream_period_s
+        ss = np.random.SeedSequence(int(cfg.seed))
+        s_domain, s_beh, s_noise, s_stream = ss.spawn(4)
+        self.domain = randomize_domain(cfg.domain, np.random.default_rng(s_domain))
+        self.rng_stream = np.random.default_rng(s_stream)
+        self.cid = p.connect(p.GUI if cfg.gui else p.DIRECT)
+        if self.cid < 0:
+            raise RuntimeError("gui: could not open a PyBullet GUI window (no display?); use gui=false")
+        cid = self.cid
+        p.resetSimulation(physicsClientId=cid)
+        p.setGravity(0, 0, -cfg.physics.gravity, physicsClientId=cid)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.period, numSubSteps=cfg.substeps,
+                                    numSolverIterations=cfg.physics.solver_iterations,
+                                    deterministicOverlappingPairs=1,
+                                    contactBreakingThreshold=cfg.physics.contact_breaking_threshold,
+                                    enableConeFriction=int(cfg.physics.cone_friction),
+                                    physicsClientId=cid)
+        self.layout = arena_mod.layout(cfg.arena, self.domain)
+        self.bodies = arena_mod.spawn(self.layout, cid, render=render or cfg.gui)
+        self.robot = Robot(cfg.robot, self.domain, cid, self.bodies, self.layout.start, self.period)
+        self.rig = SensorRig(cfg.robot, self.domain, self.robot.com_offset)
+        self.model = SensorModel(cfg.robot, self.domain, self.layout, self.bodies, self.rig,
+                                 np.random.default_rng(s_noise))
+        self.behaviour = make_behaviour(cfg.behaviour, np.random.default_rng(s_beh), self.period,
+                                        cfg.robot.wheels.max_speed)
+        # let the robot settle on its wheels before the first packet
+        p.stepSimulation(physicsClientId=cid)
+        self.odometry = Odometry(cfg.robot, self.domain, self.robot.joint_angles())
+        self._packets = 0
+
+    # ------------------------------------------------------------------------------------------------ lifecycle
+    def close(self) -> None:
+        if self.cid is not None and self.cid >= 0:
+            p.disconnect(physicsClientId=self.cid)
+            self.cid = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ------------------------------------------------------------------------------------------------- stepping
+    def _bumps(self, contacts, pos, quat) -> tuple[bool, bool]:
+        """Bumper switches from the body's contacts with walls and objects."""
+        floor = self.bodies.floor_uid
+        rot = np.asarray(p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        origin = np.asarray(pos) - rot @ self.robot.com_offset
+        b = self.cfg.robot.bumper
+        left = right = False
+        for c in contacts:
+            if c[2] == floor:
+                continue
+            v = rot.T @ (np.asarray(c[5]) - origin)
+            bearing = math.degrees(math.atan2(v[1], v[0]))
+            if abs(bearing) > b.arc_deg / 2:
+                continue
+            if abs(bearing) <= b.both_within_deg:
+                left = right = True
+            elif bearing > 0:
+                left = True
+            else:
+                right = True
+        return left, right
+
+    def _run_block(self, k0: int, k1: int, cmds: np.ndarray | None, obs: dict | None):
+        """Step packets k0..k1-1; return the raw samples as arrays.
+
+        The rays are given in the base's (centre-of-mass) frame with ``parentObjectUniqueId``: PyBullet moves them
+        with the robot, which is cheaper than transforming them in Python every packet."""
+        cid, uid, robot = self.cid, self.robot.uid, self.robot
+        wheels = robot.wheels
+        n_rays = self.rig.n_rays
+        local = self.rig.local.tolist()
+        starts, ends = local[:n_rays], local[n_rays:]
+        step, get_pose = p.stepSimulation, p.getBasePositionAndOrientation
+        ray_batch, get_joints, get_contacts = p.rayTestBatch, p.getJointStates, p.getContactPoints
+        n = k1 - k0
+        poses, quats, uids, fracs, joints = [], [], [], [], []
+        bumps = np.zeros((n, 2), dtype=bool)
+        if cmds is not None:  # open loop: the motors change only where the schedule does
+            requested = cmds[k0:k1]
+            changes = {k: cmds[k] for k in self._changes[(self._changes >= k0) & (self._changes < k1)]}
+        else:
+            requested = np.asarray([self.behaviour.command(k, obs) for k in range(k0, k1)], dtype=np.float64)
+            changes = {k: requested[k - k0] for k in range(k0, k1) if (requested[k - k0] != self._target).any()}
+        gui = self.cfg.gui
+        for i, k in enumerate(range(k0, k1)):
+            if k in changes:
+                self._target = changes[k]
+                self._settling = True
+            if self._settling:
+                self._settling = robot.approach(self._target)
+            step(physicsClientId=cid)
+            pos, quat = get_pose(uid, physicsClientId=cid)
+            hit_uid, _, hit_frac, _, _ = zip(*ray_batch(starts, ends, numThreads=1, parentObjectUniqueId=uid,
+                                                        parentLinkIndex=-1, physicsClientId=cid))
+            js = get_joints(uid, wheels, physicsClientId=cid)
+            contacts = get_contacts(bodyA=uid, linkIndexA=-1, physicsClientId=cid)
+            if contacts:
+                bumps[i] = self._bumps(contacts, pos, quat)
+            poses.append(pos)
+            quats.append(quat)
+            uids.append(hit_uid)
+            fracs.append(hit_frac)
+            joints.append((js[0][0], js[1][0], js[0][1], js[1][1]))
+            if gui:
+                time.sleep(self.period)
+        j = np.asarray(joints, dtype=np.float64).reshape(n, 4)
+        return {"pos": np.asarray(poses, dtype=np.float64).reshape(n, 3),
+                "quat": np.asarray(quats, dtype=np.float64).reshape(n, 4),
+                "uid": np.asarray(uids, dtype=np.int64).reshape(n, n_rays),
+                "frac": np.asarray(fracs, dtype=np.float64).reshape(n, n_rays),
+                "q": j[:, :2], "qd": j[:, 2:], "bumps": bumps, "requested": requested}
+
+    def _table_block(self, raw: dict, k0: int) -> dict:
+        """Raw samples of one block -> columns of the log (before stream jitter and drops)."""
+        robot = self.cfg.robot
+        n = len(raw["pos"])
+        sig = self.model.process(raw["pos"], raw["quat"], raw["frac"], raw["uid"])
+        odo = self.odometry.process(raw["q"], raw["qd"])
+        cols: dict[str, np.ndarray] = {"t": (np.arange(k0, k0 + n) + 1) * self.period,
+                                       "bump_right": raw["bumps"][:, 1], "bump_left": raw["bumps"][:, 0]}
+        for name in ("wheel_drop_right", "wheel_drop_left", "wheel_drop_caster"):
+            cols[name] = np.zeros(n, dtype=bool)  # no suspension is modelled: the wheels never drop
+        names = [s.name for s in robot.cliff_sensors]
+        for i, name in enumerate(names):
+            cols[CLIFF_COLUMNS[name]] = sig["cliff_bits"][:, i]
+        cols["distance"] = odo["distance"]
+        cols["angle"] = odo["angle"]
+        cols["wall_signal"] = sig["wall"][:, 0] if "wall" in sig else np.zeros(n, dtype=np.int64)
+        for i, name in enumerate(names):
+            cols[f"{CLIFF_COLUMNS[name]}_signal"] = sig["cliff"][:, i]
+        cols.update(requested_drive(raw["requested"][:, 0], raw["requested"][:, 1], robot.wheels.separation))
+        if robot.encoder is not None:
+            cols["left_encoder_counts"] = odo["encoder_counts"][:, 0]
+            cols["right_encoder_counts"] = odo["encoder_counts"][:, 1]
+        if robot.light_bumps:
+            lb = [s.name for s in robot.light_bumps]
+            for i, name in enumerate(lb):
+                cols[f"light_bumper_{name}"] = sig["light_bump_bits"][:, i]
+            for i, name in enumerate(lb):
+                cols[f"light_bump_{name}_signal"] = sig["light_bump"][:, i]
+        cols["left_wheel_speed"] = odo["wheel_speed"][:, 0]
+        cols["right_wheel_speed"] = odo["wheel_speed"][:, 1]
+        if self.cfg.ground_truth:  # extra columns: the true pose of the robot frame
+            m = quat_to_matrix(raw["quat"])
+            origin = raw["pos"] - m @ self.robot.com_offset
+            cols["sim_x"] = origin[:, 0]
+            cols["sim_y"] = origin[:, 1]
+            cols["sim_yaw"] = np.arctan2(m[:, 1, 0], m[:, 0, 0])
+        return cols
+
+    def run(self, duration_s: float | None = None, progress: bool = False, block: int = 4000) -> pd.DataFrame:
+        """Simulate ``duration_s`` (default: the config's) and return the robot log (schema columns, in order)."""
+        duration = self.cfg.duration if duration_s is None else float(duration_s)
+        n = int(round(duration / self.period))
+        if n < 1:
+            raise ConfigError(f"duration_s: {duration} s is shorter than one packet ({self.period} s)")
+        closed = self.behaviour.needs_feedback
+        cmds = None if closed else self.behaviour.schedule(n)
+        if cmds is not None:
+            self._changes = np.flatnonzero(np.r_[True, (np.diff(cmds, axis=0) != 0).any(axis=1)])
+        self._target = np.full(2, np.nan)
+        self._settling = False
+        pieces = []
+        obs: dict = {}
+        size = 1 if closed else block
+        bar = tqdm(total=n, unit="pkt", desc=f"sim {self.cfg.robot.name}/{self.cfg.behaviour.name}",
+                   disable=not progress, mininterval=0.5)
+        k = 0
+        while k < n:
+            k1 = min(n, k + size)
+            raw = self._run_block(k, k1, cmds, obs)
+            cols = self._table_block(raw, k)
+            pieces.append(cols)
+            if closed:
+                obs = {key: bool(v[-1]) for key, v in cols.items() if v.dtype == bool}
+            bar.update(k1 - k)
+            k = k1
+        bar.close()
+        table = {key: np.concatenate([pc[key] for pc in pieces]) for key in pieces[0]}
+        self._packets += n
+        return self._stream(pd.DataFrame(table))
+
+    def _stream(self, df: pd.DataFrame) -> pd.DataFrame:
+        """Host-side effects of the serial stream: timestamp jitter and dropped packets."""
+        st = self.domain.stream
+        if st.jitter_std_s > 0:
+            jit = np.clip(self.rng_stream.normal(0.0, st.jitter_std_s, len(df)), -0.4 * self.period,
+                          0.4 * self.period)
+            df["t"] = df["t"].to_numpy() + jit
+        if st.drop_prob > 0:
+            keep = self.rng_stream.random(len(df)) >= st.drop_prob
+            df = df.loc[keep].reset_index(drop=True)
+        return df
