@@ -50,3 +50,19 @@ def test_report_pairs_arms_with_baseline(tmp_path):
     # the same by sweep id
     df2, _, _ = report("s1", uri, tmp_path / "reports", log_to_mlflow=False)
     assert df2[df2.arm == "frozen"].iloc[0].auc_ratio == pytest.approx(m)
+
+
+def test_report_separates_sim_domains_of_a_gap_sweep(tmp_path):
+    uri = f"sqlite:///{tmp_path}/m.db"
+    tr = Tracker(uri, "gap", str(tmp_path / "art"))
+    for seed in range(2):
+        for arm, dom, auc in (("none", "nominal", 1.0), ("none", "reality", 1.0), ("frozen", "nominal", 0.9),
+                              ("frozen", "reality", 0.6)):
+            tags = {"stage": "real", "setting": "s", "arm": arm, "seed": str(seed), "real_log": "x",
+                    "sim_domain": "" if arm == "none" else dom}
+            with tr.run(f"{arm}-{dom}-{seed}", tags):
+                tr.log_metrics({"auc_nrmse/g": auc * (1 + 0.1 * seed), "nrmse/g": auc})
+    df, metrics, _ = report("gap", uri, tmp_path / "rep", log_to_mlflow=False)
+    assert sorted(df.sim_domain) == ["", "nominal", "reality"]  # one baseline cell, one cell per domain
+    assert metrics["transfer/auc_ratio/frozen@nominal"] == pytest.approx(0.9)
+    assert metrics["transfer/auc_ratio/frozen@reality"] == pytest.approx(0.6)

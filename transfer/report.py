@@ -65,13 +65,18 @@ def build_report(runs, client=None) -> tuple[pd.DataFrame, dict, dict]:
     cells = defaultdict(list)
     for r in runs:
         t = r.data.tags
-        cells[(t.get("setting", "?"), t.get("arm", "?"))].append(r)
+        arm = t.get("arm", "?")
+        # the baseline does not use the simulator: one cell per setting, whatever sim domain its job named
+        dom = "" if arm == BASELINE else t.get("sim_domain", "")
+        cells[(t.get("setting", "?"), arm, dom)].append(r)
     rows, metrics, curves = [], {}, {}
-    for setting in sorted({s for s, _ in cells}):
-        base = {(r.data.tags.get("real_log"), r.data.tags.get("seed")): r for r in cells.get((setting, BASELINE), [])
+    many_domains = len({d for _, a, d in cells if a != BASELINE}) > 1
+    for setting in sorted({s for s, _, _ in cells}):
+        base = {(r.data.tags.get("real_log"), r.data.tags.get("seed")): r for r in cells.get((setting, BASELINE, ""), [])
                 if r.info.status == "FINISHED"}
-        for arm in sorted({a for s, a in cells if s == setting}, key=lambda a: (a != BASELINE, a)):
-            rs = cells[(setting, arm)]
+        keys = sorted({(a, d) for s, a, d in cells if s == setting}, key=lambda k: (k[0] != BASELINE, k))
+        for arm, dom in keys:
+            rs = cells[(setting, arm, dom)]
             ok = [r for r in rs if r.info.status == "FINISHED"]
             failed = [r for r in rs if r.info.status != "FINISHED"]
             mine = {(r.data.tags.get("real_log"), r.data.tags.get("seed")): r for r in ok}
@@ -81,20 +86,22 @@ def build_report(runs, client=None) -> tuple[pd.DataFrame, dict, dict]:
                                 {k: _mean_metric(r, "nrmse/") for k, r in base.items()})
             m, lo, hi = mean_ci(list(auc.values()))
             fm, flo, fhi = mean_ci(list(fin.values()))
-            rows.append({"setting": setting, "arm": arm, "runs_finished": len(ok), "runs_failed": len(failed),
+            rows.append({"setting": setting, "arm": arm, "sim_domain": dom, "runs_finished": len(ok), "runs_failed": len(failed),
                          "pairs": len(auc), "auc_nrmse": np.mean([_mean_metric(r, "auc_nrmse/") for r in ok]) if ok else np.nan,
                          "nrmse_final": np.mean([_mean_metric(r, "nrmse/") for r in ok]) if ok else np.nan,
                          "auc_ratio": m, "auc_ratio_ci_low": lo, "auc_ratio_ci_high": hi,
                          "final_ratio": fm, "final_ratio_ci_low": flo, "final_ratio_ci_high": fhi,
                          "status": "ok" if not failed else f"{len(failed)} FAILED"})
-            key = arm if len(cells) == len({a for _, a in cells}) else f"{setting}/{arm}"
+            key = arm if len({c[0] for c in cells}) == 1 else f"{setting}/{arm}"
+            if many_domains and dom:
+                key = f"{key}@{dom}"
             if arm != BASELINE and auc:
                 metrics[f"transfer/auc_ratio/{key}"] = m
                 if np.isfinite(lo):
                     metrics[f"transfer/auc_ratio_ci_low/{key}"] = lo
                     metrics[f"transfer/auc_ratio_ci_high/{key}"] = hi
             if client is not None and ok:
-                curves[(setting, arm)] = _mean_curves(client, ok)
+                curves[(setting, f"{arm}@{dom}" if many_domains and dom else arm)] = _mean_curves(client, ok)
     return pd.DataFrame(rows), metrics, curves
 
 
@@ -117,7 +124,7 @@ def _mean_curves(client, runs):
 
 
 def _markdown(df: pd.DataFrame) -> str:
-    cols = ["setting", "arm", "runs_finished", "runs_failed", "pairs", "auc_nrmse", "nrmse_final", "auc_ratio",
+    cols = ["setting", "arm", "sim_domain", "runs_finished", "runs_failed", "pairs", "auc_nrmse", "nrmse_final", "auc_ratio",
             "auc_ratio_ci_low", "auc_ratio_ci_high", "status"]
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
 
@@ -152,6 +159,7 @@ def write_report(df, curves, out_dir: Path, title: str) -> list:
                 half = stats.t.ppf(0.975, len(Y) - 1) * Y.std(0, ddof=1) / np.sqrt(len(Y))
                 ax.fill_between(steps, m - half, m + half, alpha=0.2)
         ax.set_yscale("log")
+        ax.set_xscale("log")  # learning speed lives in the first minutes
         ax.set_xlabel("step of the real log")
         ax.set_ylabel("NRMSE (mean over GVFs)")
         ax.grid(alpha=0.3, which="both")
@@ -169,7 +177,7 @@ def write_report(df, curves, out_dir: Path, title: str) -> list:
         hi = (sub.auc_ratio_ci_high - sub.auc_ratio).fillna(0).to_numpy()
         ax.errorbar(sub.auc_ratio, y, xerr=[lo, hi], fmt="o", capsize=4)
         ax.axvline(1.0, color="k", ls="--", lw=1)
-        ax.set_yticks(y, [f"{s}: {a}" for s, a in zip(sub.setting, sub.arm)])
+        ax.set_yticks(y, [f"{s}: {a}" + (f" @{d}" if d else "") for s, a, d in zip(sub.setting, sub.arm, sub.sim_domain)])
         ax.set_xlabel("AUC(arm) / AUC(none), paired; 95 % CI")
         ax.set_title(title, fontsize=10)
         fig.tight_layout()
@@ -210,7 +218,7 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.WARNING)
     df, metrics, out_dir = report(a.target, a.tracking_uri, a.out, not a.no_log)
     pd.set_option("display.width", 160)
-    print(df[["setting", "arm", "runs_finished", "runs_failed", "pairs", "auc_nrmse", "nrmse_final", "auc_ratio",
+    print(df[["setting", "arm", "sim_domain", "runs_finished", "runs_failed", "pairs", "auc_nrmse", "nrmse_final", "auc_ratio",
               "auc_ratio_ci_low", "auc_ratio_ci_high", "status"]].to_string(index=False, float_format="%.3f"))
     print(f"\nreport: {out_dir}/report.md  (csv, plots beside it)")
     return 0

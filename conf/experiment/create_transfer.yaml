@@ -46,7 +46,7 @@ transfer:
       - [cliff_left_signal, requested_right_velocity]
     tilings: 4
     tiles: 8
-    history: 0
+    history: 6            # the last 6 steps of the transform: 0.47 vs 0.75 NRMSE at 30 steps without (arm none)
 plot:
   gvfs: [cliff_right_4, cliff_right_30, cliff_right_signal_4, wall_signal_4]
   last_steps: 1500

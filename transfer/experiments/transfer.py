@@ -211,8 +211,12 @@ def _sweep(cfg) -> str:
 
 
 def _tags(cfg, stage: str, extra=None) -> dict:
+    dom = ""
+    if cfg.sim is not None and cfg.adviser.arm != "none":
+        dom = str((cfg.ensemble_domain if cfg.adviser.arm == "ensemble" else cfg.sim.domain).get("name", ""))
     return {"stage": stage, "setting": cfg.transfer.setting, "arm": cfg.adviser.arm, "seed": str(cfg.seed),
-            "sweep": _sweep(cfg), "experiment": cfg.experiment.name, "git_commit": git_commit(), **(extra or {})}
+            "sweep": _sweep(cfg), "experiment": cfg.experiment.name, "git_commit": git_commit(), "sim_domain": dom,
+            **(extra or {})}
 
 
 def load_real(cfg):
