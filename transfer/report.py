@@ -147,11 +147,10 @@ def write_report(df, curves, out_dir: Path, title: str) -> list:
     files[1].write_text(f"# {title}\n\nAUC ratio = AUC(arm) / AUC(none) of the NRMSE learning curve, paired by real log "
                         f"and seed; mean and 95 % t-interval over pairs (< 1: faster than learning from scratch).\n\n"
                         + _markdown(df))
+    curves = {k: c for k, c in (curves or {}).items() if c is not None}
     if curves:
         fig, ax = plt.subplots(figsize=(9, 4.5))
         for (setting, arm), c in sorted(curves.items()):
-            if c is None:
-                continue
             steps, Y = c
             m = Y.mean(0)
             ax.plot(steps, m, lw=2, label=f"{setting}: {arm} (n={len(Y)})")
