@@ -30,6 +30,11 @@ def test_report_pairs_arms_with_baseline(tmp_path):
         with tr.run("frozen-crash", {"stage": "real", "setting": "create_transfer", "arm": "frozen", "seed": "9",
                                      "real_log": "a", "sweep": "s1"}):
             raise RuntimeError("boom")
+    from mlflow.tracking import MlflowClient
+    crashed = MlflowClient(uri).search_runs([tr.experiment_id], "tags.seed = '9'")[0]
+    assert crashed.info.status == "FAILED"
+    tb = MlflowClient(uri).download_artifacts(crashed.info.run_id, "traceback.txt", str(tmp_path))
+    assert "RuntimeError: boom" in open(tb).read()
     df, metrics, out = report("create_transfer", uri, tmp_path / "reports")
     ratios = [auc[("frozen", l, s)] / auc[("none", l, s)] for l in "ab" for s in range(3)]
     m = np.mean(ratios)

@@ -5,6 +5,7 @@ leaves ``summary.json``, plots and predictions in the Hydra run folder under ``r
 """
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import hydra
@@ -15,8 +16,13 @@ from . import config as _config  # noqa: F401  (registers the structured config 
 from .experiments import run
 
 
+def _terminate(signum, frame):  # SIGTERM (a scheduler's kill): unwind, so open MLflow runs end KILLED
+    raise SystemExit(128 + signum)
+
+
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
+    signal.signal(signal.SIGTERM, _terminate)
     metrics = run(cfg, Path(HydraConfig.get().runtime.output_dir))
     head = [metrics.get(f"nrmse/{n}") for n in cfg.experiment.headline]
     return head[0] if head else None

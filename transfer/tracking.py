@@ -123,8 +123,19 @@ class Tracker:
         self.run_id = r.info.run_id
         try:
             yield self
-        except BaseException:
-            _retry(lambda: self.client.set_terminated(self.run_id, "FAILED"), self.retries)
+        except BaseException as e:
+            # a crash leaves a FAILED run with its traceback; an interruption (SIGTERM, Ctrl-C) a KILLED one
+            status = "KILLED" if isinstance(e, (KeyboardInterrupt, SystemExit)) else "FAILED"
+            try:
+                import tempfile
+                import traceback
+
+                with tempfile.TemporaryDirectory() as d:
+                    tb = Path(d) / "traceback.txt"
+                    tb.write_text("".join(traceback.format_exception(e)))
+                    self.client.log_artifact(self.run_id, str(tb))
+            finally:
+                _retry(lambda: self.client.set_terminated(self.run_id, status), self.retries)
             raise
         _retry(lambda: self.client.set_terminated(self.run_id, "FINISHED"), self.retries)
 
