@@ -45,7 +45,11 @@ def test_report_pairs_arms_with_baseline(tmp_path):
     assert metrics["transfer/auc_ratio/frozen"] == pytest.approx(m)
     assert metrics["transfer/auc_ratio_ci_low/frozen"] == pytest.approx(m - half)
     assert metrics["transfer/auc_ratio_ci_high/frozen"] == pytest.approx(m + half)
-    assert (out / "report.md").read_text().count("| create_transfer |") == 2
+    main, per_log = (out / "report.md").read_text().split("Per real log")
+    assert main.count("| create_transfer |") == 2 and per_log.count("| create_transfer | frozen |") == 2
+    pl = df.attrs["per_log"]
+    got = pl[(pl.arm == "frozen") & (pl.real_log == "a")].auc_ratio.iloc[0]
+    assert got == pytest.approx(np.mean([auc[("frozen", "a", s)] / auc[("none", "a", s)] for s in range(3)]))
     assert (out / "learning_curves.png").exists() and (out / "auc_ratios.png").exists()
     # the summary run is in the store, tagged stage=report
     from mlflow.tracking import MlflowClient
@@ -69,5 +73,5 @@ def test_report_separates_sim_domains_of_a_gap_sweep(tmp_path):
                 tr.log_metrics({"auc_nrmse/g": auc * (1 + 0.1 * seed), "nrmse/g": auc})
     df, metrics, _ = report("gap", uri, tmp_path / "rep", log_to_mlflow=False)
     assert sorted(df.sim_domain) == ["", "nominal", "reality"]  # one baseline cell, one cell per domain
-    assert metrics["transfer/auc_ratio/frozen@nominal"] == pytest.approx(0.9)
-    assert metrics["transfer/auc_ratio/frozen@reality"] == pytest.approx(0.6)
+    assert metrics["transfer/auc_ratio/frozen/nominal"] == pytest.approx(0.9)
+    assert metrics["transfer/auc_ratio/frozen/reality"] == pytest.approx(0.6)

@@ -69,8 +69,11 @@ def build_report(runs, client=None) -> tuple[pd.DataFrame, dict, dict]:
         # the baseline does not use the simulator: one cell per setting, whatever sim domain its job named
         dom = "" if arm == BASELINE else t.get("sim_domain", "")
         cells[(t.get("setting", "?"), arm, dom)].append(r)
-    rows, metrics, curves = [], {}, {}
-    many_domains = len({d for _, a, d in cells if a != BASELINE}) > 1
+    rows, metrics, curves, per_log = [], {}, {}, []
+    # an arm run with several sim domains (a sim-real gap sweep) gets one cell, and one metric key, per domain
+    domains_of = defaultdict(set)
+    for s_, a, d in cells:
+        domains_of[(s_, a)].add(d)
     for setting in sorted({s for s, _, _ in cells}):
         base = {(r.data.tags.get("real_log"), r.data.tags.get("seed")): r for r in cells.get((setting, BASELINE, ""), [])
                 if r.info.status == "FINISHED"}
@@ -84,6 +87,11 @@ def build_report(runs, client=None) -> tuple[pd.DataFrame, dict, dict]:
                                 {k: _mean_metric(r, "auc_nrmse/") for k, r in base.items()})
             fin = paired_ratios({k: _mean_metric(r, "nrmse/") for k, r in mine.items()},
                                 {k: _mean_metric(r, "nrmse/") for k, r in base.items()})
+            for real_log in sorted({k[0] for k in auc}, key=str):
+                pl = [v for k, v in auc.items() if k[0] == real_log]
+                pm, plo, phi = mean_ci(pl)
+                per_log.append({"setting": setting, "arm": arm, "sim_domain": dom, "real_log": real_log,
+                                "pairs": len(pl), "auc_ratio": pm, "auc_ratio_ci_low": plo, "auc_ratio_ci_high": phi})
             m, lo, hi = mean_ci(list(auc.values()))
             fm, flo, fhi = mean_ci(list(fin.values()))
             rows.append({"setting": setting, "arm": arm, "sim_domain": dom, "runs_finished": len(ok), "runs_failed": len(failed),
@@ -92,17 +100,20 @@ def build_report(runs, client=None) -> tuple[pd.DataFrame, dict, dict]:
                          "auc_ratio": m, "auc_ratio_ci_low": lo, "auc_ratio_ci_high": hi,
                          "final_ratio": fm, "final_ratio_ci_low": flo, "final_ratio_ci_high": fhi,
                          "status": "ok" if not failed else f"{len(failed)} FAILED"})
+            split = len(domains_of[(setting, arm)]) > 1
             key = arm if len({c[0] for c in cells}) == 1 else f"{setting}/{arm}"
-            if many_domains and dom:
-                key = f"{key}@{dom}"
+            if split:
+                key = f"{key}/{dom}"
             if arm != BASELINE and auc:
                 metrics[f"transfer/auc_ratio/{key}"] = m
                 if np.isfinite(lo):
                     metrics[f"transfer/auc_ratio_ci_low/{key}"] = lo
                     metrics[f"transfer/auc_ratio_ci_high/{key}"] = hi
             if client is not None and ok:
-                curves[(setting, f"{arm}@{dom}" if many_domains and dom else arm)] = _mean_curves(client, ok)
-    return pd.DataFrame(rows), metrics, curves
+                curves[(setting, f"{arm} ({dom})" if split else arm)] = _mean_curves(client, ok)
+    df = pd.DataFrame(rows)
+    df.attrs["per_log"] = pd.DataFrame(per_log)  # the paired AUC ratios per real log: where the adviser helps
+    return df, metrics, curves
 
 
 def _mean_curves(client, runs):
@@ -123,9 +134,9 @@ def _mean_curves(client, runs):
     return per_run[0][0][:n], np.stack([y[:n] for _, y in per_run])
 
 
-def _markdown(df: pd.DataFrame) -> str:
-    cols = ["setting", "arm", "sim_domain", "runs_finished", "runs_failed", "pairs", "auc_nrmse", "nrmse_final", "auc_ratio",
-            "auc_ratio_ci_low", "auc_ratio_ci_high", "status"]
+def _markdown(df: pd.DataFrame, cols=None) -> str:
+    cols = cols or ["setting", "arm", "sim_domain", "runs_finished", "runs_failed", "pairs", "auc_nrmse", "nrmse_final",
+                    "auc_ratio", "auc_ratio_ci_low", "auc_ratio_ci_high", "status"]
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
 
     def fmt(v):
@@ -147,6 +158,12 @@ def write_report(df, curves, out_dir: Path, title: str) -> list:
     files[1].write_text(f"# {title}\n\nAUC ratio = AUC(arm) / AUC(none) of the NRMSE learning curve, paired by real log "
                         f"and seed; mean and 95 % t-interval over pairs (< 1: faster than learning from scratch).\n\n"
                         + _markdown(df))
+    per_log = df.attrs.get("per_log")
+    if per_log is not None and len(per_log):
+        files.append(out_dir / "per_log.csv")
+        per_log.to_csv(files[-1], index=False)
+        with open(files[1], "a") as fh:
+            fh.write("\nPer real log (paired over seeds):\n\n" + _markdown(per_log[per_log.arm != BASELINE], list(per_log.columns)))
     curves = {k: c for k, c in (curves or {}).items() if c is not None}
     if curves:
         fig, ax = plt.subplots(figsize=(9, 4.5))

@@ -15,7 +15,7 @@ import pandas as pd
 
 log = logging.getLogger(__name__)
 
-__all__ = ["sim_key", "simulate_cached"]
+__all__ = ["sim_key", "simulate_cached", "locked"]
 
 
 def sim_key(node: dict) -> str:
@@ -24,7 +24,8 @@ def sim_key(node: dict) -> str:
 
 
 @contextmanager
-def _locked(path: Path):
+def locked(path: Path):
+    """An exclusive inter-process lock on ``<path>.lock`` (created beside ``path``)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_suffix(path.suffix + ".lock"), "w") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
@@ -42,7 +43,7 @@ def simulate_cached(node: dict, cache_dir: Path, progress: bool = False) -> tupl
     node["gui"] = False
     key = sim_key(node)
     path = Path(cache_dir) / f"sim-{key}.parquet"
-    with _locked(path):
+    with locked(path):
         if path.exists():
             table, _ = read_parquet(path)
             return table, key, True

@@ -22,7 +22,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from ..advisers import Adviser, AdviserError, load_adviser, log_adviser
-from ..simcache import sim_key, simulate_cached
+from ..simcache import locked, sim_key, simulate_cached
 from ..topology import FeatureSignal, FeaturesDef, GroupDef, LayerDef, Topology
 from ..tracking import flatten
 from .common import git_commit, run_topology_experiment, tracker_for
@@ -120,9 +120,15 @@ def train_adviser(cfg, sim_tables, member: int, tracker) -> Adviser:
     akey = sim_key({"layer": topo.describe(), "learner": OmegaConf.to_container(cfg.learner),
                     "sims": [k for _, k in sim_tables], "member": member})
     folder = Path(T.cache_dir) / "advisers" / akey
-    if (folder / "adviser.json").exists():
-        log.info("adviser %s from the cache (%s)", akey, folder)
-        return Adviser.load(folder)
+    with locked(folder):  # parallel jobs needing the same adviser: one trains it, the others wait and load it
+        if (folder / "adviser.json").exists():
+            log.info("adviser %s from the cache (%s)", akey, folder)
+            return Adviser.load(folder)
+        return _train_and_log(cfg, topo, learn, folder, akey, member, tracker, sim_tables)
+
+
+def _train_and_log(cfg, topo, learn, folder, akey, member, tracker, sim_tables) -> Adviser:
+    T = cfg.transfer
     with tracker.run(f"{T.setting}-adviser-{akey}", _tags(cfg, "adviser", {"adviser_key": akey})):
         hordes = topo.build_hordes()
         for table in learn:
