@@ -40,10 +40,13 @@ def workload(n_steps: int, seed: int = 0):
     return spec, active, gamma, cumulants
 
 
-def rate(learner, active, cumulants, n_steps: int) -> float:
-    learner.update(active[0], active[1], cumulants[1])  # warm-up
+def rate(learner, active, cumulants, n_steps: int, warmup: int) -> float:
+    """Steady-state updates per second: ``warmup`` untimed steps first (JIT compilation, first touch of the weight
+    pages, one epoch rescale per trace group), then ``n_steps`` timed ones."""
+    for t in range(warmup):
+        learner.update(active[t], active[t + 1], cumulants[t + 1])
     t0 = time.perf_counter()
-    for t in range(1, n_steps + 1):
+    for t in range(warmup, warmup + n_steps):
         learner.update(active[t], active[t + 1], cumulants[t + 1])
     return n_steps / (time.perf_counter() - t0)
 
@@ -55,16 +58,17 @@ def main(argv=None) -> int:
     p.add_argument("--traces", default="accumulating,replacing,true_online")
     p.add_argument("--json", type=Path, help="write the results here")
     a = p.parse_args(argv)
-    n = max(a.steps, a.naive_steps) + 2
+    warmup = 100
+    n = max(a.steps, a.naive_steps) + warmup + 2
     spec, active, gamma, cumulants = workload(n)
     print(f"workload: {gamma.size} GVFs, {spec.n_features} features, {spec.n_active} active/step, "
           f"cores visible {os.cpu_count()}", flush=True)
     results = []
     for trace in a.traces.split(","):
         h = Horde(spec.n_features, gamma, lam=0.9, alpha=0.1, trace=trace)
-        ups = rate(h, active, cumulants, a.steps)
+        ups = rate(h, active, cumulants, a.steps, warmup)
         del h
-        naive = rate(PlainHorde(spec.n_features, gamma, 0.9, 0.1, trace=trace), active, cumulants, a.naive_steps)
+        naive = rate(PlainHorde(spec.n_features, gamma, 0.9, 0.1, trace=trace), active, cumulants, a.naive_steps, 1)
         r = {"trace": trace, "dtype": "float64", "exact": True, "n_gvf": int(gamma.size),
              "n_features": spec.n_features, "n_active": spec.n_active,
              "updates_per_s": round(ups, 2), "naive_updates_per_s": round(naive, 3)}

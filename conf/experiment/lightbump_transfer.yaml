@@ -52,4 +52,5 @@ transfer:
     tiles: 8
     history: 0
 plot:
-  gvfs: [light_bump_left_8, light_bump_center_right_32, light_bump_right_8]
+  gvfs: [light_bump_left_8, light_bump_center_right_8, light_bump_right_32]
+  last_steps: 3000        # the whole 46 s log
