@@ -9,7 +9,8 @@ endif
 SEEDS ?= 0,1,2
 ARMS  ?= none,frozen,warm_start
 
-.PHONY: install run test bench real-logs clean
+.PHONY: install run test bench soak mlflow-server real-logs clean
+MLFLOW_PORT ?= 5000
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +30,15 @@ run: install
 
 test: install
 	$(PY) -m pytest -m "not slow"
+
+# The long-run test (a 2-hour-equivalent log through the transfer topology): memory and throughput over time.
+soak: install
+	$(PY) -m pytest -m slow tests/test_soak.py -s
+
+# A shared MLflow tracking server on this machine's loopback, for parallel sweeps (tracking=server).
+mlflow-server: install
+	$(VENV)/bin/mlflow server --host 127.0.0.1 --port $(MLFLOW_PORT) --workers 2 \
+	    --backend-store-uri sqlite:///runs/mlflow.db --artifacts-destination runs/mlflow-artifacts
 
 bench: install
 	$(PY) benchmarks/horde.py --json runs/bench_horde.json

@@ -5,6 +5,7 @@ leaves ``summary.json``, plots and predictions in the Hydra run folder under ``r
 """
 from __future__ import annotations
 
+import logging
 import signal
 from pathlib import Path
 
@@ -23,7 +24,11 @@ def _terminate(signum, frame):  # SIGTERM (a scheduler's kill): unwind, so open 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     signal.signal(signal.SIGTERM, _terminate)
-    metrics = run(cfg, Path(HydraConfig.get().runtime.output_dir))
+    try:
+        metrics = run(cfg, Path(HydraConfig.get().runtime.output_dir))
+    except Exception as e:  # say what went wrong in the job's own log too (Hydra's trace may be shortened)
+        logging.getLogger("transfer.app").error("job failed: %s: %s", type(e).__name__, e)
+        raise
     head = [metrics.get(f"nrmse/{n}") for n in cfg.experiment.headline]
     return head[0] if head else None
 

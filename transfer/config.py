@@ -42,7 +42,7 @@ class TopologyConfig:
 class TrackingConfig:
     enabled: bool = True
     uri: str = "sqlite:///runs/mlflow.db"  # relative sqlite paths are taken from the working directory
-    artifact_root: str = "runs/mlartifacts"  # where new MLflow experiments keep their artifacts
+    artifact_root: Optional[str] = "runs/mlartifacts"  # where new experiments keep artifacts (null: the server decides)
     experiment_name: Optional[str] = None  # default: the experiment's name
     run_name: Optional[str] = None  # default: <experiment>-seed<seed>
     retries: int = 5  # on "database is locked"
@@ -124,6 +124,7 @@ class Config:
     real: Any = None  # the real log: a conf/real/* mapping or format, plus `path`
     seed: int = 0
     progress: bool = True
+    resume: bool = True  # skip a job whose resolved config already has a FINISHED run in the tracking store
 
 
 def register() -> None:

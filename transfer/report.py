@@ -37,22 +37,34 @@ def collect_runs(client, target: str) -> tuple[str, list]:
     """The experiment id and its ``stage=real`` runs, for an experiment name or a sweep tag."""
     exp = client.get_experiment_by_name(target)
     if exp is not None:
-        ids, flt = [exp.experiment_id], "tags.stage = 'real'"
-    else:
+        ids, filters = [exp.experiment_id], ["tags.stage = 'real'"]
+    else:  # a sweep: its own runs, and the runs it reused when resuming (tag `sweeps`)
         ids = [e.experiment_id for e in client.search_experiments()]
-        flt = f"tags.stage = 'real' and tags.sweep = '{target}'"
-    runs = []
+        filters = [f"tags.stage = 'real' and tags.sweep = '{target}'",
+                   f"tags.stage = 'real' and tags.sweeps LIKE '%,{target},%'"]
+    found = {}
     for eid in ids:
-        page = None
-        while True:
-            res = client.search_runs([eid], flt, max_results=1000, page_token=page)
-            runs.extend(res)
-            page = res.token
-            if not page:
-                break
-    if not runs:
+        for flt in filters:
+            page = None
+            while True:
+                res = client.search_runs([eid], flt, max_results=1000, page_token=page)
+                found.update({r.info.run_id: r for r in res})
+                page = res.token
+                if not page:
+                    break
+    if not found:
         raise SystemExit(f"transfer.report: no runs with tag stage=real in experiment or sweep '{target}'")
-    return (exp.experiment_id if exp else ids[0]), runs
+    return (exp.experiment_id if exp else ids[0]), _once_per_config(found.values())
+
+
+def _once_per_config(runs) -> list:
+    """Count each config once: per ``config_hash`` the latest FINISHED run, else the latest run (a failed cell)."""
+    best = {}
+    for r in sorted(runs, key=lambda r: r.info.start_time or 0):
+        h = r.data.tags.get("config_hash", r.info.run_id)
+        if h not in best or r.info.status == "FINISHED" or best[h].info.status != "FINISHED":
+            best[h] = r
+    return list(best.values())
 
 
 def _mean_metric(run, prefix: str) -> float:

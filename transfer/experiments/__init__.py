@@ -15,8 +15,39 @@ FAMILIES = {
 __all__ = ["FAMILIES", "run"]
 
 
+RESUMABLE = ("pulses", "transfer", "create_multilayer")  # families whose job is one main MLflow run
+
+
 def run(cfg, out_dir: Path) -> dict:
     family = cfg.experiment.family
     if family not in FAMILIES:
         raise ValueError(f"experiment.family: unknown family '{family}' (known: {sorted(FAMILIES)})")
+    if cfg.resume and cfg.tracking.enabled and family in RESUMABLE:
+        done = _finished_before(cfg, Path(out_dir))
+        if done is not None:
+            return done
     return importlib.import_module(FAMILIES[family]).run(cfg, Path(out_dir))
+
+
+def _finished_before(cfg, out_dir: Path) -> dict | None:
+    """resume=true: the metrics of a FINISHED run with this job's config hash, if the store has one."""
+    import json
+    import logging
+
+    from ..resume import add_sweep, config_hash, find_finished
+    from .common import sweep_name, tracker_for
+
+    tracker = tracker_for(cfg)
+    h = config_hash(cfg)
+    r = find_finished(tracker, h)
+    if r is None:
+        return None
+    add_sweep(tracker, r, sweep_name(cfg))
+    logging.getLogger(__name__).info("resume: config %s already has FINISHED run %s (%s): skipped (resume=false to "
+                                     "run it again)", h, r.info.run_id, r.info.run_name)
+    metrics = dict(r.data.metrics)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "summary.json").write_text(json.dumps({
+        "experiment": cfg.experiment.name, "mlflow_run_id": r.info.run_id, "resumed": True,
+        "metrics": {k: v for k, v in metrics.items() if k.startswith(("nrmse/", "auc_nrmse/"))}}, indent=1))
+    return metrics

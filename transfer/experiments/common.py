@@ -16,11 +16,12 @@ from omegaconf import OmegaConf
 from ..evaluation import ideal_prediction, learning_curve, nrmse, summarize_curve, valid_mask
 from ..plots import plot_learning_curves, plot_predictions
 from ..topology import Topology
+from ..resume import config_hash
 from ..tracking import Tracker, flatten
 
 log = logging.getLogger(__name__)
 
-__all__ = ["build_topology", "evaluate", "run_topology_experiment", "git_commit", "tracker_for"]
+__all__ = ["build_topology", "evaluate", "run_topology_experiment", "git_commit", "tracker_for", "sweep_name"]
 
 
 def git_commit() -> str:
@@ -63,6 +64,23 @@ def evaluate(topology: Topology, table: Mapping[str, np.ndarray], Y: np.ndarray,
     return metrics, details
 
 
+def sweep_name(cfg) -> str:
+    """The sweep a job belongs to: ``transfer.sweep`` if set, else the Hydra multirun folder's name, else "single"."""
+    explicit = OmegaConf.select(cfg, "transfer.sweep")
+    if explicit:
+        return str(explicit)
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        hc = HydraConfig.get()
+        if hc.mode == RunMode.MULTIRUN:
+            return Path(hc.sweep.dir).name
+    except (ValueError, ImportError):
+        pass
+    return "single"
+
+
 def tracker_for(cfg, name: str | None = None) -> Tracker:
     tr = cfg.tracking
     return Tracker(tr.uri, tr.experiment_name or name or cfg.experiment.name, tr.artifact_root, enabled=tr.enabled,
@@ -86,7 +104,8 @@ def run_topology_experiment(cfg, table: Mapping[str, np.ndarray], signal_ranges,
     tracker = tracker or tracker_for(cfg)
     run_name = run_name or cfg.tracking.run_name or f"{name}-seed{cfg.seed}"
     tags = {"experiment": name, "family": cfg.experiment.family, "seed": str(cfg.seed), "git_commit": git_commit(),
-            **(extra_tags or {})}
+            "sweep": sweep_name(cfg), **(extra_tags or {})}
+    tags.update({"config_hash": config_hash(cfg), "sweeps": f",{tags['sweep']},"})
     resolved = OmegaConf.to_container(cfg, resolve=True)
     ev = cfg.evaluation
     if checkpoints is None:

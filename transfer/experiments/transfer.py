@@ -25,7 +25,7 @@ from ..advisers import Adviser, AdviserError, load_adviser, log_adviser
 from ..simcache import locked, sim_key, simulate_cached
 from ..topology import FeatureSignal, FeaturesDef, GroupDef, LayerDef, Topology
 from ..tracking import flatten
-from .common import git_commit, run_topology_experiment, tracker_for
+from .common import git_commit, run_topology_experiment, sweep_name, tracker_for
 
 log = logging.getLogger(__name__)
 
@@ -201,27 +201,12 @@ def real_topology(cfg, table, ranges, advisers) -> tuple[Topology, list, list]:
     return topo, hordes, real_names
 
 
-def _sweep(cfg) -> str:
-    if cfg.transfer.sweep:
-        return str(cfg.transfer.sweep)
-    try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
-        hc = HydraConfig.get()
-        if hc.mode == RunMode.MULTIRUN:
-            return Path(hc.sweep.dir).name
-    except (ValueError, ImportError):
-        pass
-    return "single"
-
-
 def _tags(cfg, stage: str, extra=None) -> dict:
     dom = ""
     if cfg.sim is not None and cfg.adviser.arm != "none":
         dom = str((cfg.ensemble_domain if cfg.adviser.arm == "ensemble" else cfg.sim.domain).get("name", ""))
     return {"stage": stage, "setting": cfg.transfer.setting, "arm": cfg.adviser.arm, "seed": str(cfg.seed),
-            "sweep": _sweep(cfg), "experiment": cfg.experiment.name, "git_commit": git_commit(), "sim_domain": dom,
+            "sweep": sweep_name(cfg), "experiment": cfg.experiment.name, "git_commit": git_commit(), "sim_domain": dom,
             **(extra or {})}
 
 

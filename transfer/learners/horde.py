@@ -184,8 +184,13 @@ class Horde:
         """Predictions theta^T phi for the feature vector with the given active indices: (n_gvf,)."""
         active = self._check_active(active, "active")
         out = np.empty(self.n_gvf)
-        for g in self._groups:
-            out[g.members] = g.values(active)
+        with np.errstate(over="ignore", invalid="ignore"):
+            for g in self._groups:
+                out[g.members] = g.values(active)
+        if not np.all(np.isfinite(out)):
+            i = int(np.flatnonzero(~np.isfinite(out))[0])
+            raise DivergenceError(f"GVF '{self.names[i]}' diverged at step {self.t}: prediction {out[i]}; "
+                                  "lower alpha or check the cumulant")
         return out
 
     def update(self, active_t, active_tp1, cumulant_tp1) -> np.ndarray:

@@ -1,0 +1,12 @@
+# hydra/launcher=submitit_local: the SLURM path (submitit pickling, job folders, result collection) on this machine,
+# one subprocess per job.  Use it to check a sweep before sending it to a cluster.
+_target_: hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher
+submitit_folder: ${hydra.sweep.dir}/.submitit/%j
+timeout_min: 60
+cpus_per_task: 1
+gpus_per_node: 0
+tasks_per_node: 1
+mem_gb: 4
+nodes: 1
+name: ${hydra.job.name}
+stderr_to_stdout: false

@@ -1,0 +1,148 @@
+"""Scale-out and reliability with the real components: a real `mlflow server` on loopback, parallel sweeps through
+the joblib and submitit_local launchers, nothing lost; crash isolation; SIGTERM; resumable sweeps."""
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from conftest import ROOT
+
+PY = sys.executable
+STEPS, WINDOW = 1200, 200
+POINTS = -(-STEPS // WINDOW)  # learning-curve points per GVF
+ARTIFACTS = {"config.yaml", "predictions.parquet", "summary.json", "topology.json", "pulses_stochastic_predictions.png",
+             "pulses_stochastic_learning_curves.png"}
+
+
+def _sweep(tmp_path, uri, *extra, launcher="joblib", seeds="0,1,2,3", check=True, timeout=400):
+    local_artifacts = [] if uri.startswith("http") else [f"tracking.artifact_root={tmp_path}/art"]
+    cmd = [PY, "-m", "transfer.app", "-m", "experiment=pulses_stochastic", f"seed={seeds}", f"pulses.steps={STEPS}",
+           f"evaluation.window={WINDOW}", "progress=false", f"tracking.uri={uri}", *local_artifacts,
+           f"hydra.sweep.dir={tmp_path}/sweep", f"hydra/launcher={launcher}", *extra]
+    p = subprocess.run(cmd, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True,
+                       timeout=timeout)
+    if check:
+        assert p.returncode == 0, p.stderr[-4000:]
+    return p
+
+
+def _count(uri, n_jobs):
+    """Every run FINISHED, every point of every curve, every artifact: nothing lost."""
+    c = MlflowClient(tracking_uri=uri)
+    runs = c.search_runs([c.get_experiment_by_name("pulses_stochastic").experiment_id])
+    assert len(runs) == n_jobs and all(r.info.status == "FINISHED" for r in runs)
+    points = 0
+    for r in runs:
+        gvfs = [k.split("/", 1)[1] for k in r.data.metrics if k.startswith("nrmse/")]
+        assert len(gvfs) == 10
+        for g in gvfs:
+            h = c.get_metric_history(r.info.run_id, f"curve/nrmse/{g}")
+            assert len(h) == POINTS, (g, len(h))
+            points += len(h)
+        assert {a.path for a in c.list_artifacts(r.info.run_id)} == ARTIFACTS
+    return len(runs), points
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def mlflow_server(tmp_path):
+    port = _free_port()
+    proc = subprocess.Popen([PY, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port), "--workers", "1",
+                             "--backend-store-uri", f"sqlite:///{tmp_path}/server.db",
+                             "--artifacts-destination", str(tmp_path / "server-artifacts")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.time() + 90
+    while True:  # bounded wait for /health
+        try:
+            if urllib.request.urlopen(url + "/health", timeout=2).status == 200:
+                break
+        except OSError:
+            pass
+        if time.time() > deadline or proc.poll() is not None:
+            proc.kill()
+            pytest.fail(f"mlflow server did not come up on {url}")
+        time.sleep(0.5)
+    yield url
+    proc.terminate()
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def test_four_parallel_jobs_against_a_tracking_server(mlflow_server, tmp_path):
+    _sweep(tmp_path, mlflow_server, "tracking=server", "hydra.launcher.n_jobs=4")
+    runs, points = _count(mlflow_server, 4)
+    assert (runs, points) == (4, 4 * 10 * POINTS)
+
+
+def test_four_parallel_jobs_on_the_embedded_sqlite_store(tmp_path):
+    uri = f"sqlite:///{tmp_path}/m.db"
+    _sweep(tmp_path, uri, "hydra.launcher.n_jobs=4")
+    assert _count(uri, 4) == (4, 4 * 10 * POINTS)
+
+
+def test_submitit_local_sweep(tmp_path):
+    uri = f"sqlite:///{tmp_path}/m.db"
+    _sweep(tmp_path, uri, launcher="submitit_local", seeds="0,1")
+    for i in (0, 1):
+        s = json.loads((tmp_path / "sweep" / str(i) / "summary.json").read_text())
+        assert s["experiment"] == "pulses_stochastic" and s["metrics"]["nrmse/strong_s3_4"] < 1.0
+    assert _count(uri, 2) == (2, 2 * 10 * POINTS)
+
+
+def test_a_crashing_job_fails_alone_and_resume_completes_the_sweep(tmp_path):
+    uri = f"sqlite:///{tmp_path}/m.db"
+    # the job with alpha = 1e6 diverges: its run ends FAILED with the traceback; the other job finishes
+    p = _sweep(tmp_path, uri, "learner.alpha=0.1,1e6", seeds="0", launcher="basic", check=False)
+    assert p.returncode != 0 and "diverged" in p.stderr
+    c = MlflowClient(tracking_uri=uri)
+    eid = c.get_experiment_by_name("pulses_stochastic").experiment_id
+    runs = c.search_runs([eid])
+    assert sorted(r.info.status for r in runs) == ["FAILED", "FINISHED"]
+    failed = next(r for r in runs if r.info.status == "FAILED")
+    tb = c.download_artifacts(failed.info.run_id, "traceback.txt", str(tmp_path))
+    assert "DivergenceError: GVF" in open(tb).read()
+    # re-running the good part plus a new seed: the FINISHED config is skipped, only the new one runs
+    p = _sweep(tmp_path, uri, "learner.alpha=0.1", seeds="0,1", launcher="basic")
+    assert "resume: config" in p.stderr + p.stdout
+    runs = c.search_runs([eid], "attributes.status = 'FINISHED'")
+    assert sorted(r.data.tags["seed"] for r in runs) == ["0", "1"]
+    p = _sweep(tmp_path, uri, "learner.alpha=0.1", "resume=false", seeds="1", launcher="basic")
+    assert len(c.search_runs([eid], "attributes.status = 'FINISHED'")) == 3  # resume=false forces
+
+
+def test_sigterm_leaves_the_run_killed(tmp_path):
+    uri = f"sqlite:///{tmp_path}/m.db"
+    cmd = [PY, "-m", "transfer.app", "experiment=pulses_stochastic", "pulses.steps=3000000", "progress=false",
+           f"tracking.uri={uri}", f"tracking.artifact_root={tmp_path}/art", f"hydra.run.dir={tmp_path}/run"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    c = MlflowClient(tracking_uri=uri)
+    deadline = time.time() + 120
+    run = None
+    while time.time() < deadline and run is None:  # wait until its run is RUNNING
+        time.sleep(1)
+        try:
+            exp = c.get_experiment_by_name("pulses_stochastic")
+            rs = c.search_runs([exp.experiment_id]) if exp else []
+            run = rs[0] if rs and rs[0].info.status == "RUNNING" else None
+        except Exception:
+            pass
+    assert run is not None, "the job never started its run"
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    assert c.get_run(run.info.run_id).info.status == "KILLED"
