@@ -12,6 +12,7 @@ registry, an MLflow pyfunc model (defined from code, ``transfer/adviser_model.py
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -111,20 +112,67 @@ class Adviser:
         js, npz = folder / "adviser.json", folder / "weights.npz"
         try:
             doc = json.loads(js.read_text())
-        except (OSError, json.JSONDecodeError) as e:
+        except (OSError, ValueError) as e:  # ValueError: not JSON, or not UTF-8 text
             raise AdviserError(f"adviser: cannot read {js}: {e}") from None
         if not isinstance(doc, dict) or doc.get("format") != ADVISER_FORMAT:
             raise AdviserError(f"adviser: {js} is not an adviser file (format {ADVISER_FORMAT!r} expected)")
         missing = [k for k in ("names", "targets", "gammas", "form", "spec") if k not in doc]
         if missing:
             raise AdviserError(f"adviser: {js} lacks key(s) {missing}")
+        for key, kind, item, what in _JSON_KEYS:
+            value = doc.get(key, {})
+            if not isinstance(value, kind) or (item is not None and not all(
+                    isinstance(x, item) and not isinstance(x, bool) for x in value)):
+                raise AdviserError(f"adviser: {js}: key '{key}' must be {what}, got {json.dumps(value)[:80]}")
         try:
+            n_features = FeatureSpec.from_description(doc["spec"]).n_features
+        except ValueError as e:
+            raise AdviserError(f"adviser: {js}: key 'spec': {e}") from None
+        weights = _read_weights(npz, (len(doc["names"]), n_features))
+        try:
+            return cls(names=list(doc["names"]), targets=list(doc["targets"]), gammas=doc["gammas"], form=doc["form"],
+                       spec=doc["spec"], weights=weights, learner=doc.get("learner", {}), meta=doc.get("meta", {}))
+        except AdviserError as e:
+            raise AdviserError(f"{e} (in {folder})") from None
+
+
+#: The keys of adviser.json: (key, type, type of each item or None, what is expected).
+_JSON_KEYS = (("names", list, str, "a list of GVF names (strings)"),
+              ("targets", list, str, "a list of target signal names (strings)"),
+              ("gammas", list, (int, float), "a list of numbers"),
+              ("form", str, None, "a string"),
+              ("spec", dict, None, "a feature spec (an object)"),
+              ("learner", dict, None, "an object"),
+              ("meta", dict, None, "an object"))
+
+
+def _read_weights(npz: Path, shape: tuple) -> np.ndarray:
+    """The array ``weights`` of ``weights.npz``, a zip of ``.npy`` files.  Its header is checked first -- real
+    numbers (no object dtype: nothing is unpickled), the ``shape`` the adviser needs -- so no pickle and no
+    oversized array is ever read."""
+    where = f"adviser: cannot read weights from {npz} (a plain float array 'weights' of shape {shape}, no pickle)"
+    try:
+        with zipfile.ZipFile(npz) as z:
+            if "weights.npy" not in z.namelist():
+                raise AdviserError(f"{where}: the archive holds {z.namelist()}")
+            with z.open("weights.npy") as fh:
+                version = np.lib.format.read_magic(fh)
+                if version not in ((1, 0), (2, 0)):
+                    raise AdviserError(f"{where}: .npy format version {version} (expected 1.0 or 2.0)")
+                read_header = np.lib.format.read_array_header_1_0 if version == (1, 0) else \
+                    np.lib.format.read_array_header_2_0
+                got, _, dtype = read_header(fh)
+            if dtype.hasobject or dtype.kind not in "iuf":
+                raise AdviserError(f"{where}: dtype {dtype}")
+            if tuple(got) != tuple(shape):
+                raise AdviserError(f"adviser: weights have shape {tuple(got)}, but {shape[0]} GVFs over the feature "
+                                   f"spec's {shape[1]} features need {tuple(shape)} ({npz})")
             with np.load(npz, allow_pickle=False) as f:
-                weights = np.array(f["weights"])
-        except (OSError, ValueError, KeyError) as e:
-            raise AdviserError(f"adviser: cannot read weights from {npz} (a plain float array, no pickle): {e}") from None
-        return cls(names=list(doc["names"]), targets=list(doc["targets"]), gammas=doc["gammas"], form=doc["form"],
-                   spec=doc["spec"], weights=weights, learner=doc.get("learner", {}), meta=doc.get("meta", {}))
+                return np.array(f["weights"], dtype=np.float64)
+    except AdviserError:
+        raise
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as e:  # incl. a truncated or non-zip file
+        raise AdviserError(f"{where}: {type(e).__name__}: {e}") from None
 
 
 def _find_adviser_folder(root: Path) -> Path:

@@ -13,7 +13,7 @@ from hydra.core.config_store import ConfigStore
 from .topology import FeaturesDef, LayerDef, LearnerDef
 
 __all__ = ["Config", "ExperimentConfig", "QuestionConfig", "AdviserConfig", "TransferConfig", "FeatureDefaults", "TopologyConfig", "TrackingConfig", "EvaluationConfig",
-           "PulsesConfig", "PlotConfig", "register"]
+           "PulsesConfig", "PlotConfig", "register", "check_schema"]
 
 
 @dataclass
@@ -125,6 +125,19 @@ class Config:
     seed: int = 0
     progress: bool = True
     resume: bool = True  # skip a job whose resolved config already has a FINISHED run in the tracking store
+
+
+def check_schema(cfg) -> None:
+    """Refuse keys the schema does not know, also those appended with Hydra's ``+key=value`` (which bypasses the
+    closed structured config): merge into a fresh ``Config`` and name the offending key."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import ConfigKeyError, ValidationError
+
+    try:
+        OmegaConf.merge(OmegaConf.structured(Config), OmegaConf.to_container(cfg, resolve=False))
+    except (ConfigKeyError, ValidationError) as e:
+        key = getattr(e, "full_key", None) or "?"
+        raise ValueError(f"config: unknown key or wrong type at '{key}': {e.msg if hasattr(e, 'msg') else e}") from None
 
 
 def register() -> None:

@@ -15,7 +15,7 @@ Ranges for tile coding: a feature signal without explicit ``low``/``high`` takes
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List, Mapping, Optional, Sequence
+from typing import Callable, List, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -81,7 +81,12 @@ class LayerDef:
 
 def gvf_name(group: str, steps: float) -> str:
     s = float(steps)
-    return f"{group}_{int(round(s))}" if abs(s - round(s)) < 1e-9 else f"{group}_{s:g}"
+    return f"{group}_{int(round(s))}" if np.isfinite(s) and abs(s - round(s)) < 1e-9 else f"{group}_{s:g}"
+
+
+def _given(*values):
+    """The first value that is set (not None): an explicit 0 is kept, and refused by the check it reaches."""
+    return next((v for v in values if v is not None), None)
 
 
 @dataclass
@@ -122,7 +127,11 @@ class Topology:
         fd.update({k: v for k, v in (feature_defaults or {}).items() if v is not None})
         if not self.layers:
             raise TopologyError("topology: no layers")
-        ranges = {k: (float(v[0]), float(v[1])) for k, v in signal_ranges.items()}
+        try:
+            ranges = {k: (float(v[0]), float(v[1])) for k, v in signal_ranges.items()}
+        except (TypeError, ValueError, IndexError, KeyError) as e:
+            raise TopologyError(f"topology: signal_ranges must map each signal to (low, high) numbers, got "
+                                f"{dict(signal_ranges)} ({e})") from None
         self.gvfs: list[_GVF] = []
         self.specs: list[FeatureSpec] = []
         self.layer_gvfs: list[list[int]] = []
@@ -159,15 +168,16 @@ class Topology:
                 lo = lo if fs.low is None else float(fs.low)
                 hi = hi if fs.high is None else float(fs.high)
                 try:
-                    sigs.append(SignalRange(fs.name, lo, hi, int(fs.tiles or L.features.tiles or fd["tiles"]), fs.single))
+                    sigs.append(SignalRange(fs.name, lo, hi, int(_given(fs.tiles, L.features.tiles, fd["tiles"])),
+                                            fs.single))
                 except ValueError as e:
                     raise TopologyError(f"{where}: {e}") from None
-            tilings = L.features.tilings or fd["tilings"]
+            tilings = _given(L.features.tilings, fd["tilings"])
             history = fd["history"] if L.features.history is None else L.features.history
             try:
                 spec = FeatureSpec(sigs, "all" if L.features.all_pairs else [list(p) for p in L.features.pairs],
                                    tilings=int(tilings), history=int(history),
-                                   pair_tiles=L.features.pair_tiles or fd["pair_tiles"])
+                                   pair_tiles=_given(L.features.pair_tiles, fd["pair_tiles"]))
             except ValueError as e:
                 raise TopologyError(f"{where}: {e}") from None
             self.specs.append(spec)
@@ -184,9 +194,12 @@ class Topology:
                     steps = [1.0 / (1.0 - x) for x in gammas]
                 else:
                     steps = [float(x) for x in g.timescales]
-                    bad = [x for x in steps if not x >= 1]
-                    if bad:
+                    bad = [x for x in steps if not (x >= 1 and 1.0 - 1.0 / x < 1.0)]
+                    if bad and bad[0] < 1:
                         raise TopologyError(f"{gw}: timescale {bad[0]:g} steps is < 1 step (n = 1/(1-gamma) >= 1)")
+                    if bad:
+                        raise TopologyError(f"{gw}: timescale {bad[0]:g} steps: gamma = 1 - 1/n is not < 1 (expected "
+                                            f"a finite timescale >= 1 step)")
                     gammas = list(gamma_from_steps(steps)) if steps else []
                 if not steps:
                     raise TopologyError(f"{gw} is empty: no timescales")
@@ -236,7 +249,10 @@ class Topology:
         for n in sorted(used):
             if n not in table:
                 raise TopologyError(f"topology: signal '{n}' is not in the signal table (has {sorted(table)})")
-            c = np.asarray(table[n], dtype=np.float64)
+            try:
+                c = np.asarray(table[n], dtype=np.float64)
+            except (TypeError, ValueError) as e:
+                raise TopologyError(f"topology: signal '{n}' is not numeric ({e})") from None
             bad = np.flatnonzero(~np.isfinite(c))
             if bad.size:
                 raise ValueError(f"signal '{n}' is not finite (NaN or inf) at index {int(bad[0])} "
@@ -248,8 +264,14 @@ class Topology:
             raise TopologyError("topology: the signal table needs at least 2 steps")
         return T
 
-    def run(self, table: Mapping[str, np.ndarray], progress: bool = False, hordes: Optional[list] = None) -> TopologyResult:
-        """Learn every layer online over the table; return the predictions y_t of every GVF at every step."""
+    def run(self, table: Mapping[str, np.ndarray], progress: bool = False, hordes: Optional[list] = None,
+            callback: Optional[Callable[[int], None]] = None, every: int = 10000) -> TopologyResult:
+        """Learn every layer online over the table; return the predictions y_t of every GVF at every step.
+
+        ``callback``, if given, is called as ``callback(t)`` at every step ``t`` of the learning loop with
+        ``t % every == 0`` (``t = 0, every, 2 every, ...``; ``t`` counts transitions ``t -> t + 1``, ``0 <= t < T - 1``),
+        before that step's update: e.g. to sample time and memory along a long run.  Unused (``None``), it costs nothing.
+        """
         T = self.check_table(table)
         hordes = hordes if hordes is not None else self.build_hordes()
         n = len(self.gvfs)
@@ -285,6 +307,18 @@ class Topology:
         if progress:
             from tqdm.auto import tqdm
             it = tqdm(it, desc="learning", unit="step", mininterval=0.5, leave=False)
+        if callback is not None:  # wrap the step iterator: no per-step cost when there is no callback
+            every = int(every)
+            if every < 1:
+                raise ValueError(f"Topology.run: every must be >= 1, got {every}")
+
+            def _every(steps):
+                for t in steps:
+                    if t % every == 0:
+                        callback(t)
+                    yield t
+
+            it = _every(it)
         for t in it:
             y_next = Y[t + 1]
             for li, h in enumerate(hordes):

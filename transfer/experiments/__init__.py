@@ -19,6 +19,9 @@ RESUMABLE = ("pulses", "transfer", "create_multilayer")  # families whose job is
 
 
 def run(cfg, out_dir: Path) -> dict:
+    from ..config import check_schema
+
+    check_schema(cfg)
     family = cfg.experiment.family
     if family not in FAMILIES:
         raise ValueError(f"experiment.family: unknown family '{family}' (known: {sorted(FAMILIES)})")

@@ -55,7 +55,7 @@ class _Decoded:
 def _decode(path: Path, fmt: str, mapping: Mapping[str, Any] | None, robot: str | None) -> _Decoded:
     opts = dict((mapping or {}).get("options") or {})
     if fmt == "parquet":
-        table, meta = read_parquet(path)
+        table, meta = read_parquet(path, conform_table=False)    # validated by policy below, like any format
         return _Decoded(table, meta)
     if fmt == "csv" and mapping is not None and opts:
         table, meta, lines, notes = mapped_csv.read_mapped_csv(path, mapping)
@@ -114,6 +114,8 @@ def load_log(
     robot = robot or (spec or {}).get("robot")
     checks = dict((spec or {}).get("validation") or {})
     decoded = _decode(path, fmt, spec, robot)
+    if len(decoded.table) == 0:
+        raise LogFormatError(f"{path}: no data rows (read as {fmt}); expected one row per sensor packet")
     meta = dict(decoded.metadata)
     robot = robot or meta.get("robot")
     if robot not in (None, *ROBOTS):
@@ -126,6 +128,8 @@ def load_log(
         policy=pol, period=checks.get("period", decoded.period), gap_periods=checks.get("gap_periods", 4.0),
         stuck_s=checks.get("stuck_s", 5.0), source=str(path), raise_errors=raise_errors,
         row_labels=decoded.row_labels, row_word=decoded.row_word, report=report)
+    if len(table) == 0 and raise_errors:
+        raise LogFormatError(f"{path}: no rows left after validation ({'; '.join(report.lines())})")
     if decoded.derive is not None:
         table = decoded.derive(table)
         report.notes = list(decoded.notes)

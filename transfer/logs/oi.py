@@ -45,6 +45,7 @@ from .schema import FIELDS, LogFormatError, conform
 __all__ = [
     "HEADER",
     "STREAM_PERIOD_S",
+    "MIN_FRAME_SHARE",
     "Packet",
     "PACKETS",
     "GROUPS",
@@ -61,6 +62,8 @@ __all__ = [
 
 HEADER = 19
 STREAM_PERIOD_S = 0.015
+#: A capture with less than this share of its bytes inside valid frames is refused (:func:`read_oi`).
+MIN_FRAME_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -377,7 +380,8 @@ def read_oi(path: str | Path, robot: str | None = None, period: float = STREAM_P
     The table is *not yet validated*: times from a sidecar may repeat (several frames in one
     read), which :mod:`transfer.logs.validate` handles by policy.  ``sidecar``: None = use
     ``<capture>.times.csv`` when it exists, False = ignore it, or a path.
-    Raises :class:`LogFormatError` when no valid frame is found.
+    Raises :class:`LogFormatError` when no valid frame is found, or when less than
+    :data:`MIN_FRAME_SHARE` of the bytes lie in valid frames (random bytes hold a chance frame now and then).
     """
     path = Path(path)
     try:
@@ -389,6 +393,14 @@ def read_oi(path: str | Path, robot: str | None = None, period: float = STREAM_P
         raise LogFormatError(f"{path}: no valid Open Interface stream frame in {len(data)} bytes (expected frames "
                              f"[19][n][id][data]...[checksum] with a zero byte sum; {scan.bad_checksum} had a bad "
                              f"checksum, {scan.truncated} were truncated)")
+    inside = len(data) - scan.outside_bytes
+    if inside < MIN_FRAME_SHARE * len(data):
+        # Any byte string holds a chance "frame" now and then (in random bytes roughly one per few MB); a capture
+        # of the robot's stream is made of frames, with a little garbage where the serial line dropped bytes.
+        raise LogFormatError(f"{path}: not an Open Interface stream capture: only {inside} of {len(data)} bytes "
+                             f"({inside / len(data):.1%}) lie in the {scan.n_frames} valid frame(s) found; expected "
+                             f"at least {MIN_FRAME_SHARE:.0%} of the bytes in frames [19][n][id][data]...[checksum] "
+                             f"({scan.bad_checksum} had a bad checksum, {scan.truncated} were truncated)")
     table = decode_frames(data, scan)
     meta: dict[str, Any] = {}
     side = sidecar_path(path) if sidecar in (None, True) else (Path(sidecar) if sidecar else None)

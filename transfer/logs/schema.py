@@ -296,7 +296,7 @@ def conform(
         if not (step > 0).all():
             i = _first_bad(~(step > 0)) + 1
             raise LogFormatError(f"{where}row {i}, column 't': expected strictly increasing time, "
-                                 f"got {t[i]!r} after {t[i - 1]!r}")
+                                 f"got {t[i].item()!r} after {t[i - 1].item()!r}")
     result = pd.DataFrame(out)
     for name in extra_columns(df):
         result[name] = df[name].to_numpy()
@@ -325,13 +325,13 @@ def _cast_column(col: pd.Series, field: Field, where: str) -> np.ndarray:
         if nan.any():
             i = _first_bad(nan)
             raise LogFormatError(f"{where}row {i}, column {name!r}: expected {field.range_text()}, "
-                                 f"got {numeric[i]!r} ({int(nan.sum())} non-finite value(s))")
+                                 f"got {numeric[i].item()!r} ({int(nan.sum())} non-finite value(s))")
         if field.is_integer or field.is_bool:
             frac = numeric != np.round(numeric)
             if frac.any():
                 i = _first_bad(frac)
                 raise LogFormatError(f"{where}row {i}, column {name!r}: expected {field.range_text()}, "
-                                     f"got non-integral {numeric[i]!r}")
+                                     f"got non-integral {numeric[i].item()!r}")
     bad = np.zeros(len(numeric), dtype=bool)
     if field.low is not None:
         bad |= numeric < field.low
@@ -341,7 +341,14 @@ def _cast_column(col: pd.Series, field: Field, where: str) -> np.ndarray:
         i = _first_bad(bad)
         unit = f" {field.unit}" if field.unit else ""
         raise LogFormatError(f"{where}row {i}, column {name!r}: expected {field.range_text()}{unit}, "
-                             f"got {numeric[i]!r} ({int(bad.sum())} value(s) out of range)")
+                             f"got {numeric[i].item()!r} ({int(bad.sum())} value(s) out of range)")
+    if field.is_integer and numeric.dtype != np.dtype(field.dtype):
+        info = np.iinfo(field.dtype)       # unbounded integer fields (encoder counts) still have their dtype's
+        over = (numeric < info.min) | (numeric > info.max)
+        if over.any():
+            i = _first_bad(over)
+            raise LogFormatError(f"{where}row {i}, column {name!r}: expected {field.range_text()} that fits "
+                                 f"{field.dtype}, got {numeric[i].item()!r}")
     if field.is_bool:
         return numeric.astype(bool)
     return numeric.astype(field.dtype)
@@ -385,12 +392,14 @@ def write_parquet(df: pd.DataFrame, path: str | Path, metadata: Mapping[str, Any
     return path
 
 
-def read_parquet(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
+def read_parquet(path: str | Path, conform_table: bool = True) -> tuple[pd.DataFrame, dict[str, Any]]:
     """Read a robot log written by :func:`write_parquet` (or any Parquet file with a ``t`` column).
 
     Returns ``(table, metadata)``; the table is passed through :func:`conform` with the file's
-    robot, so dtypes are the schema's.  A file without our metadata key yields the standard keys
-    set to None.  Errors name the file.
+    robot, so dtypes are the schema's -- unless ``conform_table`` is False: then it is returned
+    as stored, for :func:`transfer.logs.load_log`, which validates it by policy before it
+    conforms it.  A file without our metadata key yields the standard keys set to None.  Errors
+    name the file.
     """
     path = Path(path)
     try:
@@ -411,4 +420,4 @@ def read_parquet(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
             raise LogFormatError(f"{path}: metadata key {METADATA_KEY.decode()!r} is not valid JSON ({exc})") from exc
         if not isinstance(meta.get("robot"), (str, type(None))) or meta.get("robot") not in (None, *ROBOTS):
             raise LogFormatError(f"{path}: metadata 'robot' must be one of {ROBOTS} or null, got {meta.get('robot')!r}")
-    return conform(df, robot=meta.get("robot"), source=str(path)), meta
+    return (conform(df, robot=meta.get("robot"), source=str(path)) if conform_table else df), meta

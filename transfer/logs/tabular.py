@@ -7,6 +7,7 @@ A canonical CSV has the schema's column names in a header row, comma-separated, 
 
 from __future__ import annotations
 
+import csv
 import io
 import json
 from pathlib import Path
@@ -64,6 +65,11 @@ def read_csv(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any], int]:
         table = pd.read_csv(io.StringIO(text), skiprows=skip)
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise LogFormatError(f"{path}: not a canonical CSV ({exc})") from exc
+    header = next(csv.reader([text.split("\n", skip + 1)[skip]]), [])    # pandas renames repeats to 'name.1'
+    repeated = sorted({name for name in header if header.count(name) > 1})
+    if repeated:
+        raise LogFormatError(f"{path}: line {skip + 1}: column name(s) {repeated} appear more than once in the header; "
+                             f"expected one column per field")
     if "t" not in table.columns:
         raise LogFormatError(f"{path}: line {skip + 1}: expected a header row with column 't' and schema field "
                              f"names (e.g. {list(FIELDS)[:4]}), got {list(table.columns)[:6]}; for other CSV "
