@@ -128,6 +128,33 @@ class SensorRig:
         w = np.einsum("tij,rj->tri", rot, self.local) + pos[:, None, :]
         return w[:, : self.n_rays], w[:, self.n_rays:]
 
+    def floor_hits_xy(self, pos: np.ndarray, quat: np.ndarray, frac: np.ndarray,
+                      mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World x and y of ``start + frac * (end - start)`` for the rays picked by the (T, R) bool ``mask``, in
+        ``mask``'s row-major order (that of ``array[mask]``).
+
+        The same numbers, bit for bit, as taking the points from :meth:`world_block`, but computed for two
+        coordinates and only for the rays that ``mask`` picks in some packet (the cliff rays, which hit the floor,
+        are half of a Create 2's rays; the einsum over all rays was the sensor model's largest cost).  Each
+        rotated coordinate is summed the way ``np.einsum`` sums it (see :meth:`_dot3`), then offset by ``pos``."""
+        cols = np.flatnonzero(mask.any(axis=0))
+        n = len(cols)
+        rows = quat_to_matrix(quat)[:, :2, :, None]  # (T, 2, 3, 1): the matrix rows giving world x and y
+        local = self.local[np.concatenate([cols, self.n_rays + cols])].T  # (3, 2n): starts, then ends
+        w = self._dot3(rows, local) + pos[:, :2, None]  # (T, 2, 2n)
+        start, end = w[:, :, :n], w[:, :, n:]
+        hit = start + frac[:, None, cols] * (end - start)  # (T, 2, n)
+        picked = mask[:, cols]
+        return hit[:, 0][picked], hit[:, 1][picked]
+
+    @staticmethod
+    def _dot3(rows: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Dot products of rotation-matrix rows (..., 3, 1) with vectors (3, C) -> (..., C), rounded as
+        ``np.einsum`` rounds them: ``((m0 v0 + m2 v2) + m1 v1) + 0.0`` (numpy's two-lane SIMD sum of three
+        products into a zero-filled output; the ``+ 0.0`` turns -0.0 into 0.0 as that does)."""
+        m0, m1, m2 = rows[..., 0, :], rows[..., 1, :], rows[..., 2, :]
+        return ((m0 * v[0] + m2 * v[2]) + m1 * v[1]) + 0.0
+
 
 class _Delay:
     """Delays a stream of rows by ``k`` packets across blocks (the first value repeats at the start)."""
@@ -161,21 +188,27 @@ class SensorModel:
         self.delays = {k: _Delay(v.latency_packets) for k, v in self.responses.items() if k in rig.groups}
 
     def surface_reflectance(self, frac: np.ndarray, uid: np.ndarray, starts: np.ndarray, ends: np.ndarray):
-        """Reflectance of what each ray hit (0 for nothing); arrays (T, R)."""
+        """Reflectance of what each ray hit (0 for nothing); arrays (T, R), the rays' world ``starts`` and ``ends``
+        (T, R, 3)."""
+        def floor_xy(on_floor):
+            hit = starts[on_floor] + frac[on_floor][:, None] * (ends[on_floor] - starts[on_floor])
+            return hit[:, 0], hit[:, 1]
+        return self._reflectance(uid, floor_xy)
+
+    def _reflectance(self, uid: np.ndarray, floor_xy) -> np.ndarray:
+        """Reflectance (T, R) of what each ray hit; ``floor_xy(on_floor)`` gives the x, y of the floor hits."""
         table = self.bodies.material_of_uid
         mat = table[np.clip(uid + 1, 0, len(table) - 1)].astype(np.int64)
         on_floor = mat == ArenaBodies.FLOOR
         if on_floor.any():
-            hit = starts[on_floor] + frac[on_floor][:, None] * (ends[on_floor] - starts[on_floor])
-            mat[on_floor] = self.lay.floor.material_at(hit[:, 0], hit[:, 1])
+            mat[on_floor] = self.lay.floor.material_at(*floor_xy(on_floor))
         mat[mat == ArenaBodies.NOTHING] = len(self.reflectance) - 1
         return self.reflectance[mat]
 
     def process(self, pos: np.ndarray, quat: np.ndarray, frac: np.ndarray, uid: np.ndarray) -> dict:
         """Signals for T packets: {'cliff': (T, 4) ints, 'cliff_bits': bools, 'wall': (T, 1), 'light_bump': (T, 6),
         'light_bump_bits'}, sensors in the order of the robot config."""
-        starts, ends = self.rig.world_block(pos, quat)
-        refl = self.surface_reflectance(frac, uid, starts, ends)
+        refl = self._reflectance(uid, lambda on_floor: self.rig.floor_hits_xy(pos, quat, frac, on_floor))
         dist = frac * self.rig.lengths[None, :]
         out = {}
         for kind, g in self.rig.groups.items():

@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import math
 import time
+from operator import itemgetter
 
 import numpy as np
 import pandas as pd
@@ -127,27 +128,36 @@ class Simulation:
                 right = True
         return left, right
 
-    def _run_block(self, k0: int, k1: int, cmds: np.ndarray | None, obs: dict | None):
-        """Step packets k0..k1-1; return the raw samples as arrays.
-
-        The rays are given in the base's (centre-of-mass) frame with ``parentObjectUniqueId``: PyBullet moves them
-        with the robot, which is cheaper than transforming them in Python every packet."""
-        cid, uid, robot = self.cid, self.robot.uid, self.robot
-        wheels = robot.wheels
-        n_rays = self.rig.n_rays
-        local = self.rig.local.tolist()
-        starts, ends = local[:n_rays], local[n_rays:]
-        step, get_pose = p.stepSimulation, p.getBasePositionAndOrientation
-        ray_batch, get_joints, get_contacts = p.rayTestBatch, p.getJointStates, p.getContactPoints
-        n = k1 - k0
-        poses, quats, uids, fracs, joints = [], [], [], [], []
-        bumps = np.zeros((n, 2), dtype=bool)
+    def _commands(self, k0: int, k1: int, cmds: np.ndarray | None, obs: dict | None) -> tuple[np.ndarray, dict]:
+        """Requested wheel velocities of packets k0..k1-1 and the packets where the motor target changes."""
         if cmds is not None:  # open loop: the motors change only where the schedule does
             requested = cmds[k0:k1]
             changes = {k: cmds[k] for k in self._changes[(self._changes >= k0) & (self._changes < k1)]}
         else:
             requested = np.asarray([self.behaviour.command(k, obs) for k in range(k0, k1)], dtype=np.float64)
             changes = {k: requested[k - k0] for k in range(k0, k1) if (requested[k - k0] != self._target).any()}
+        return requested, changes
+
+    def _run_block(self, k0: int, k1: int, cmds: np.ndarray | None, obs: dict | None):
+        """Step packets k0..k1-1; return the raw samples as arrays.
+
+        The rays are given in the base's (centre-of-mass) frame with ``parentObjectUniqueId``: PyBullet moves them
+        with the robot, which is cheaper than transforming them in Python every packet.  They are passed as
+        float64 arrays, which PyBullet copies in one go (a list of lists it parses ray by ray).  The samples go
+        into flat lists of numbers: no tuple of a packet outlives it, so the garbage collector stays idle and
+        turning the lists into arrays is cheap."""
+        cid, uid, robot = self.cid, self.robot.uid, self.robot
+        wheels = robot.wheels
+        n_rays = self.rig.n_rays
+        starts = np.ascontiguousarray(self.rig.local[:n_rays])
+        ends = np.ascontiguousarray(self.rig.local[n_rays:])
+        step, get_pose = p.stepSimulation, p.getBasePositionAndOrientation
+        ray_batch, get_joints, get_contacts = p.rayTestBatch, p.getJointStates, p.getContactPoints
+        uid_of, frac_of = itemgetter(0), itemgetter(2)  # of a ray's result (uid, link, fraction, point, normal)
+        n = k1 - k0
+        poses, uids, fracs, joints = [], [], [], []  # per packet: 3 + 4, n_rays, n_rays and 4 numbers
+        bumps = np.zeros((n, 2), dtype=bool)
+        requested, changes = self._commands(k0, k1, cmds, obs)
         gui = self.cfg.gui
         for i, k in enumerate(range(k0, k1)):
             if k in changes:
@@ -157,25 +167,29 @@ class Simulation:
                 self._settling = robot.approach(self._target)
             step(physicsClientId=cid)
             pos, quat = get_pose(uid, physicsClientId=cid)
-            hit_uid, _, hit_frac, _, _ = zip(*ray_batch(starts, ends, numThreads=1, parentObjectUniqueId=uid,
-                                                        parentLinkIndex=-1, physicsClientId=cid))
-            js = get_joints(uid, wheels, physicsClientId=cid)
+            hits = ray_batch(starts, ends, numThreads=1, parentObjectUniqueId=uid, parentLinkIndex=-1,
+                             physicsClientId=cid)
+            left, right = get_joints(uid, wheels, physicsClientId=cid)
             contacts = get_contacts(bodyA=uid, linkIndexA=-1, physicsClientId=cid)
             if contacts:
                 bumps[i] = self._bumps(contacts, pos, quat)
-            poses.append(pos)
-            quats.append(quat)
-            uids.append(hit_uid)
-            fracs.append(hit_frac)
-            joints.append((js[0][0], js[1][0], js[0][1], js[1][1]))
+            poses += pos
+            poses += quat
+            uids += map(uid_of, hits)
+            fracs += map(frac_of, hits)
+            joints += (left[0], right[0], left[1], right[1])
             if gui:
                 time.sleep(self.period)
-        j = np.asarray(joints, dtype=np.float64).reshape(n, 4)
-        return {"pos": np.asarray(poses, dtype=np.float64).reshape(n, 3),
-                "quat": np.asarray(quats, dtype=np.float64).reshape(n, 4),
-                "uid": np.asarray(uids, dtype=np.int64).reshape(n, n_rays),
-                "frac": np.asarray(fracs, dtype=np.float64).reshape(n, n_rays),
+        pose = self._array(poses, np.float64, (n, 7))
+        j = self._array(joints, np.float64, (n, 4))
+        return {"pos": pose[:, :3].copy(), "quat": pose[:, 3:].copy(),
+                "uid": self._array(uids, np.int64, (n, n_rays)), "frac": self._array(fracs, np.float64, (n, n_rays)),
                 "q": j[:, :2], "qd": j[:, 2:], "bumps": bumps, "requested": requested}
+
+    @staticmethod
+    def _array(flat: list, dtype, shape: tuple[int, int]) -> np.ndarray:
+        """A flat list of numbers as an array of ``shape`` (``np.fromiter``: one pass, no type discovery)."""
+        return np.fromiter(flat, dtype=dtype, count=shape[0] * shape[1]).reshape(shape)
 
     def _table_block(self, raw: dict, k0: int) -> dict:
         """Raw samples of one block -> columns of the log (before stream jitter and drops)."""
