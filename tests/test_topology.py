@@ -85,3 +85,26 @@ def test_gammas_instead_of_steps():
     layers = [LayerDef("p", FeaturesDef([FeatureSignal("s1", tiles=1)], tilings=1),
                        [GroupDef("p", "s1", timescales=[], gammas=[0.75])])]
     assert Topology(layers, recorded=["s1"], signal_ranges=RANGES).names == ["p_4"]
+
+
+@pytest.mark.parametrize("history,chunk", [(0, 7), (1, 10), (6, 7), (9, 4096)])
+def test_offline_rows_in_chunks_equal_the_whole_table(history, chunk):
+    from transfer.topology import _OfflineRows
+    rng = np.random.default_rng(history)
+
+    def spec():
+        return FeatureSpec([SignalRange("a", 0, 1, 4), SignalRange("b", 0, 1, 3)], pairs="all", tilings=3,
+                           history=history)
+    table = {"a": rng.uniform(-0.2, 1.2, 500), "b": rng.uniform(0, 1, 500)}
+    whole, chunked = spec(), spec()
+    expect = whole.encode_table(table)
+    rows = _OfflineRows(chunked, table, chunk=chunk)
+    np.testing.assert_array_equal(np.stack([rows[t] for t in range(500)]), expect)
+    assert chunked.clip_counts == whole.clip_counts  # each input counted once
+
+
+def test_log_shorter_than_the_history():
+    layers = [LayerDef("p", FeaturesDef([FeatureSignal("s1", tiles=1)], tilings=1, history=6),
+                       [GroupDef("p", "s1", [2])])]
+    res = Topology(layers, recorded=["s1"], signal_ranges=RANGES).run({"s1": np.array([0.0, 1.0, 1.0])})
+    assert res.predictions.shape == (3, 1)

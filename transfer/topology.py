@@ -107,6 +107,33 @@ class TopologyResult:
     clipped: dict  # signal -> number of clipped inputs, per layer "layer/signal"
 
 
+class _OfflineRows:
+    """The active rows of a layer fed only by recorded signals, encoded chunk by chunk as the learning loop reaches
+    them (memory O(chunk), not O(T)); the last ``history`` transform rows carry over between chunks, so the rows
+    equal ``spec.encode_table(table)``.  Steps must be asked for in increasing order."""
+
+    def __init__(self, spec: FeatureSpec, table: Mapping[str, np.ndarray], chunk: int = 4096):
+        self.spec = spec
+        self.values = spec.columns(table)  # (T, n_inputs), names and finiteness checked here
+        self.chunk = max(int(chunk), spec.history + 1)
+        self.a = self.b = 0
+        self.rows = None
+        self.tail = None
+
+    def __getitem__(self, t: int) -> np.ndarray:
+        if not self.a <= t < self.b:
+            a = (t // self.chunk) * self.chunk
+            if a != self.b:
+                raise RuntimeError(f"_OfflineRows: step {t} asked out of order (encoded up to {self.b})")
+            b = min(a + self.chunk, len(self.values))
+            tr = self.spec.transform(self.values[a:b])
+            full = np.concatenate([self.tail, tr]) if a else tr
+            h = len(full) - len(tr)
+            self.rows, self.a, self.b = self.spec.assemble(full)[h:], a, b
+            self.tail = full[len(full) - self.spec.history:]
+        return self.rows[t - self.a]
+
+
 class Topology:
     """Validated layers, ready to run on a signal table.
 
@@ -282,7 +309,7 @@ class Topology:
         for li, spec in enumerate(self.specs):
             members = self.layer_gvfs[li]
             online_in = any(nm in col for nm in spec.inputs)
-            offline.append(None if online_in else spec.encode_table(table))
+            offline.append(None if online_in else _OfflineRows(spec, table))
             steppers.append(spec.stepper() if online_in else None)
             in_idx.append([(True, col[nm]) if nm in col else (False, np.asarray(table[nm], dtype=np.float64))
                            for nm in spec.inputs])
@@ -302,6 +329,7 @@ class Topology:
                 return recorded_cum[li][t]
             return np.array([y_t[src] if is_gvf else src[t] for is_gvf, src in cum_src[li]])
 
+        frozen = [bool(np.all(h.alpha == 0)) for h in hordes]
         x_t = [features(li, 0, Y[0]) for li in range(len(self.layers))]
         it = range(T - 1)
         if progress:
@@ -323,7 +351,8 @@ class Topology:
             y_next = Y[t + 1]
             for li, h in enumerate(hordes):
                 x_next = features(li, t + 1, y_next)
-                h.update(x_t[li], x_next, cumulant(li, t + 1, y_next))
+                if not frozen[li]:  # a frozen layer (alpha = 0, e.g. a sim-trained adviser) only predicts
+                    h.update(x_t[li], x_next, cumulant(li, t + 1, y_next))
                 y_next[self.layer_gvfs[li]] = h.predict(x_next)
                 x_t[li] = x_next
         clipped = {f"{self.layers[li].name}/{k}": v for li, s in enumerate(self.specs) for k, v in s.clip_counts.items()}

@@ -130,7 +130,7 @@ class FeatureSpec:
         T = transform.shape[0]
         rows = [np.zeros((T, 1), dtype=np.int64), transform]
         for h in range(1, self.history + 1):
-            past = np.concatenate([np.repeat(transform[:1], min(h, T), axis=0), transform[: T - h]], axis=0)
+            past = np.concatenate([np.repeat(transform[:1], min(h, T), axis=0), transform[: max(T - h, 0)]], axis=0)
             rows.append(past + h * self.n_transform)
         return np.concatenate(rows, axis=1)
 
