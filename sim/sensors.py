@@ -150,8 +150,10 @@ class SensorRig:
     @staticmethod
     def _dot3(rows: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Dot products of rotation-matrix rows (..., 3, 1) with vectors (3, C) -> (..., C), rounded as
-        ``np.einsum`` rounds them: ``((m0 v0 + m2 v2) + m1 v1) + 0.0`` (numpy's two-lane SIMD sum of three
-        products into a zero-filled output; the ``+ 0.0`` turns -0.0 into 0.0 as that does)."""
+        ``np.einsum`` in :meth:`world_block` rounds them: ``((m0 v0 + m2 v2) + m1 v1) + 0.0``.  (Its kernel sums
+        the three products in two SIMD lanes, without fused multiply-adds, into a zero-filled output; the
+        ``+ 0.0`` turns -0.0 into 0.0 as that does.  Checked bit for bit against ``world_block`` with numpy 2.4 on
+        x86-64.)"""
         m0, m1, m2 = rows[..., 0, :], rows[..., 1, :], rows[..., 2, :]
         return ((m0 * v[0] + m2 * v[2]) + m1 * v[1]) + 0.0
 

@@ -144,8 +144,8 @@ class Simulation:
         The rays are given in the base's (centre-of-mass) frame with ``parentObjectUniqueId``: PyBullet moves them
         with the robot, which is cheaper than transforming them in Python every packet.  They are passed as
         float64 arrays, which PyBullet copies in one go (a list of lists it parses ray by ray).  The samples go
-        into flat lists of numbers: no tuple of a packet outlives it, so the garbage collector stays idle and
-        turning the lists into arrays is cheap."""
+        into flat lists of numbers: no tuple of a packet outlives it, so the garbage collector stays idle, and
+        each list becomes an array in one ``np.fromiter`` pass (no nested-sequence discovery)."""
         cid, uid, robot = self.cid, self.robot.uid, self.robot
         wheels = robot.wheels
         n_rays = self.rig.n_rays

@@ -99,3 +99,25 @@ def test_light_bumper_bits_and_wall_signal_in_the_corner():
         assert sig.max() > 1000, name
         np.testing.assert_array_equal(df[f"light_bumper_{name}"].to_numpy(), sig > thr)
     assert df["wall_signal"].max() > 0
+
+
+def test_floor_hits_xy_equals_the_full_ray_transform_bit_for_bit():
+    """The fast path of the sensor model (two coordinates, only the picked rays) against world_block (einsum over
+    every ray): the simulator's logs rely on the two agreeing exactly."""
+    import numpy as np
+    from sim.config import compose, load
+    from sim.sensors import SensorRig
+
+    cfg = load(compose(["sim/robot=create2"]).sim)
+    rig = SensorRig(cfg.robot, cfg.domain, np.zeros(3))
+    rng = np.random.default_rng(0)
+    T = 500
+    pos = rng.normal(size=(T, 3))
+    q = rng.normal(size=(T, 4))
+    quat = q / np.linalg.norm(q, axis=1, keepdims=True)
+    frac = rng.uniform(0, 1, size=(T, rig.n_rays))
+    mask = rng.uniform(size=(T, rig.n_rays)) < 0.4
+    starts, ends = rig.world_block(pos, quat)
+    pts = starts + frac[..., None] * (ends - starts)
+    x, y = rig.floor_hits_xy(pos, quat, frac, mask)
+    assert np.array_equal(x, pts[..., 0][mask]) and np.array_equal(y, pts[..., 1][mask])
