@@ -136,7 +136,7 @@ def test_lambda_one_accumulating_sums_to_monte_carlo_with_small_steps():
         G[t] = c[t + 1] + gamma * G[t + 1]
     mc = np.zeros(nf)
     for t in range(T):
-        mc[act[t]] += alpha / len(act[t]) * (G[t] - gamma ** (T - t) * 0.0)
+        mc[act[t]] += alpha / len(act[t]) * G[t]
     h = Horde(nf, np.array([gamma]), lam=1.0, alpha=alpha)
     for t in range(T):
         h.update(act[t], act[t + 1], [c[t + 1]])

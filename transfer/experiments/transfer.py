@@ -23,7 +23,7 @@ from omegaconf import OmegaConf
 
 from ..advisers import Adviser, AdviserError, load_adviser, log_adviser
 from ..simcache import locked, sim_key, simulate_cached
-from ..topology import FeatureSignal, FeaturesDef, GroupDef, LayerDef, Topology
+from ..topology import FeatureSignal, FeaturesDef, GroupDef, LayerDef, Topology, gvf_name
 from ..tracking import flatten
 from .common import git_commit, run_topology_experiment, sweep_name, tracker_for
 
@@ -165,27 +165,22 @@ def real_topology(cfg, table, ranges, advisers) -> tuple[Topology, list, list]:
     """Layers for the real log: the frozen advisers (alpha = 0) and the real GVFs; the Hordes, weights set."""
     T = cfg.transfer
     arm = cfg.adviser.arm
-    layers, adv_outputs = [], []
-    if arm in ("frozen", "ensemble"):
-        for i, adv in enumerate(advisers):
-            adv.check_signals(list(table), "the real log")
-            groups = _groups(T.questions, f"adv{i}_")
-            layers.append(LayerDef(f"adviser{i}", _features_of(adv), groups, alpha=0.0, lam=0.0))
+    fed = advisers if arm in ("frozen", "ensemble") else []  # advisers whose outputs are features
+    layers = []
     own = OmegaConf.to_object(cfg.transfer.features)
+    for i, adv in enumerate(fed):
+        adv.check_signals(list(table), "the real log")
+        layers.append(LayerDef(f"adviser{i}", _features_of(adv), _groups(T.questions, f"adv{i}_"), alpha=0.0, lam=0.0))
+        own.signals = list(own.signals) + [FeatureSignal(gvf_name(f"adv{i}_{q.name}", s), tiles=cfg.adviser.tiles)
+                                           for q in T.questions for s in q.timescales]
     layers.append(LayerDef("real", own, _groups(T.questions)))
     topo = Topology(layers, recorded=list(table), signal_ranges=ranges, learner=OmegaConf.to_object(cfg.learner),
                     feature_defaults=OmegaConf.to_container(cfg.features))
-    if arm in ("frozen", "ensemble"):
-        adv_outputs = [g.name for g in topo.gvfs if g.layer < len(advisers)]
-        own.signals = list(own.signals) + [FeatureSignal(n, tiles=cfg.adviser.tiles) for n in adv_outputs]
-        layers[-1] = LayerDef("real", own, _groups(T.questions))
-        topo = Topology(layers, recorded=list(table), signal_ranges=ranges, learner=OmegaConf.to_object(cfg.learner),
-                        feature_defaults=OmegaConf.to_container(cfg.features))
     hordes = topo.build_hordes()
-    for i, adv in enumerate(advisers if arm in ("frozen", "ensemble") else []):
-        if hordes[i].weights.shape != adv.weights.shape:
+    for i, adv in enumerate(fed):
+        if (hordes[i].n_gvf, hordes[i].n_features) != adv.weights.shape:
             raise AdviserError(f"adviser {i}: weights {adv.weights.shape} do not fit the layer rebuilt from its spec "
-                               f"{hordes[i].weights.shape}")
+                               f"{(hordes[i].n_gvf, hordes[i].n_features)}")
         if not np.allclose(hordes[i].gamma, adv.gammas):
             raise AdviserError(f"adviser {i} answers gammas {adv.gammas.tolist()}, the questions ask "
                                f"{hordes[i].gamma.tolist()}")
@@ -193,9 +188,9 @@ def real_topology(cfg, table, ranges, advisers) -> tuple[Topology, list, list]:
     if arm == "warm_start":
         adv = advisers[0]
         adv.check_signals(list(table), "the real log")
-        if hordes[-1].weights.shape != adv.weights.shape:
+        if (hordes[-1].n_gvf, hordes[-1].n_features) != adv.weights.shape:
             raise AdviserError(f"warm start: the adviser's weights {adv.weights.shape} do not fit the real GVFs' "
-                               f"{hordes[-1].weights.shape}: its features differ from transfer.features")
+                               f"{(hordes[-1].n_gvf, hordes[-1].n_features)}: its features differ from transfer.features")
         hordes[-1].weights = adv.weights
     real_names = [g.name for g in topo.gvfs if g.layer == len(layers) - 1]
     return topo, hordes, real_names

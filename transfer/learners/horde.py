@@ -32,8 +32,8 @@ trace leaves alpha out).  Then every weight is exactly
 
 and a step only touches the active features: when a_j changes by da (a trace bump at an active feature),
 W[j] -= da P_t keeps theta_t[j] unchanged.  To keep the scaled quantities well conditioned, when rho^-(t-E) exceeds
-``rescale_limit`` the epoch E is moved to t: W += a P_t (all features, once per epoch), a *= rho^(t-E), P = 0.
-Nothing is truncated; this reorders floating-point operations only (round-off grows with ``rescale_limit``, which
+a limit R the epoch E is moved to t: W += a P_t (all features, once per epoch), a *= rho^(t-E), P = 0.
+Nothing is truncated; this reorders floating-point operations only (round-off grows with R, which
 is 1e4 for float64, 16 for float32).  Groups with rho = 0 (lambda = 0 or gamma = 0) update their active weights
 directly.  The row operations on the active features are fused numba kernels (``kernels.py``): one pass over the
 active rows of W each, with no temporaries.
@@ -286,15 +286,6 @@ class Horde:
             raise ValueError("Horde: weights must be finite")
         for g in self._groups:
             g.set_theta(theta[g.members].T)
-
-    def traces(self) -> np.ndarray:
-        """(n_gvf, n_features) eligibility traces e_t as in the module docstring (alpha included)."""
-        out = np.zeros((self.n_gvf, self.n_features))
-        for g in self._groups:
-            if not g.direct:
-                e = g.a * (g.scale / g.rho)  # stored a represents e_{t-1} = rho^(t-1-E) a
-                out[g.members] = (g.m[:, None] * e[None, :]) if self.trace != "true_online" else e[None, :]
-        return out
 
     # ------------------------------------------------------------------------------------------------------------
     def hyperparameters(self) -> dict:
