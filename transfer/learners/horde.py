@@ -46,7 +46,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .kernels import add_outer, rows_add, rows_add_outer, rows_sum
+from .kernels import add_outer, index_problem, rows_add, rows_add_outer, rows_sum
 
 __all__ = ["Horde", "DivergenceError", "TRACES", "FORMS"]
 
@@ -92,12 +92,19 @@ def check_hyperparameters(who: str, n_features, gamma, lam, alpha, form: str):
 
 
 def check_active(active, n_features: int, who: str, what: str) -> np.ndarray:
-    """An array of active feature indices, checked: 1-D integers in [0, n_features)."""
+    """An array of active feature indices, checked: 1-D integers in [0, n_features), none repeated (a binary feature
+    is active or not; the learners' kernels index their rows without bounds checks, and a repeated index would be
+    counted twice in theta^T phi and in ||phi||_0)."""
     a = np.asarray(active)
     if a.ndim != 1 or not np.issubdtype(a.dtype, np.integer):
         raise ValueError(f"{who}: {what} must be a 1-D integer array of active feature indices, got {a.dtype} {a.shape}")
-    if a.size and (a.min() < 0 or a.max() >= n_features):
+    problem = index_problem(a, n_features) if a.size else 0
+    if problem == 1:
         raise IndexError(f"{who}: {what} has an index outside [0, {n_features})")
+    if problem == 2:
+        values, counts = np.unique(a, return_counts=True)
+        raise ValueError(f"{who}: {what} repeats active feature index {int(values[counts > 1][0])} (each active "
+                         f"feature must appear once; got {a.size} indices, {values.size} distinct)")
     return a
 
 
@@ -170,7 +177,7 @@ class Horde:
       names: optional GVF names used in error messages.
 
     ``update`` assumes consecutive calls form one stream (``active_tp1`` of a call is ``active_t`` of the next);
-    call ``reset_traces()`` at the start of a new, unrelated stream.  Active index arrays must not repeat an index.
+    call ``reset_traces()`` at the start of a new, unrelated stream.  Active index arrays must not repeat an index (refused).
     """
 
     def __init__(self, n_features: int, gamma, lam=0.9, alpha=0.1, trace: str = "accumulating",
