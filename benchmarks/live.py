@@ -32,12 +32,14 @@ def _setup(arm: str):
     from hydra import compose, initialize_config_dir
 
     import transfer.live.config  # noqa: F401
-    from transfer.experiments.common import tracker_for
+    from omegaconf import OmegaConf
+
     from transfer.live.session import _learning_setup
+    from transfer.tracking import tracker_from
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("live", ["experiment=lightbump_transfer", f"adviser={arm}", "tracking=none"])
-    return cfg, _learning_setup(cfg, tracker_for(cfg))
+    return cfg, _learning_setup(cfg, tracker_from(OmegaConf.to_object(cfg.tracking), cfg.experiment.name))
 
 
 def _frames(log: Path, repeat: int) -> bytes:

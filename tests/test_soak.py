@@ -249,8 +249,10 @@ def _no_transparent_huge_pages() -> None:
 @pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="needs /proc/self/statm (Linux)")
 def test_soak_two_hours_through_the_frozen_transfer_topology(compose, tmp_path):
     from transfer.evaluation import ideal_prediction, valid_mask
+    from transfer.config import adviser_plan, transfer_inputs
     from transfer.experiments.common import tracker_for
-    from transfer.experiments.transfer import get_advisers, load_real, question_table, real_topology
+    from transfer.experiments.transfer import load_real
+    from transfer.sim2real import arm_topology, obtain_advisers, question_table
 
     _no_transparent_huge_pages()
     wall0 = time.perf_counter()
@@ -260,9 +262,10 @@ def test_soak_two_hours_through_the_frozen_transfer_topology(compose, tmp_path):
                   "transfer.sim_duration_s=120", "adviser.register=false")
     log_table, report, path = load_real(cfg)
     assert len(log_table) == rows and not report.issues, str(report)  # the tiled log is a clean log
-    table, ranges = question_table(log_table, cfg.transfer.questions, cfg.transfer.features, str(path))
-    advisers = get_advisers(cfg, tracker_for(cfg))  # simulate 120 s, train the adviser, freeze it (tmp cache)
-    topo, hordes, real_names = real_topology(cfg, table, ranges, advisers)
+    inputs = transfer_inputs(cfg)
+    table, ranges = question_table(log_table, inputs.questions, inputs.features, str(path))
+    advisers, _ = obtain_advisers(inputs, adviser_plan(cfg), tracker_for(cfg))  # simulate 120 s, train, freeze (tmp cache)
+    topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers)
     assert [L.name for L in topo.layers] == ["adviser0", "real"]
     setup_s = time.perf_counter() - wall0
     T = len(table[next(iter(table))])

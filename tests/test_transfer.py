@@ -5,8 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from transfer.config import adviser_plan, transfer_inputs
 from transfer.experiments import run
-from transfer.experiments.transfer import get_advisers, question_table, real_topology, load_real
+from transfer.experiments.transfer import load_real
+from transfer.sim2real import arm_topology, obtain_advisers, question_table
 from transfer.tracking import Tracker, sweep_filter
 
 from conftest import ROOT
@@ -16,6 +18,15 @@ CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
 
 def _small(tmp_path, *extra):
     return ["progress=false", f"paths.root={tmp_path}", *extra]
+
+
+def _build(cfg):
+    """The real stage's pieces, as the experiment builds them: the learning table, the advisers, the arm's topology."""
+    inputs = transfer_inputs(cfg)
+    log_table, _, path = load_real(cfg)
+    table, ranges = question_table(log_table, inputs.questions, inputs.features, str(path))
+    advisers, _ = obtain_advisers(inputs, adviser_plan(cfg, inputs.arm), Tracker(cfg.tracking.uri, "t", enabled=False))
+    return table, advisers, arm_topology(inputs, list(table), ranges, advisers)
 
 
 def test_smoke_experiment_end_to_end(compose, tmp_path):
@@ -40,10 +51,8 @@ def test_arms_differ_only_where_they_should(compose, tmp_path):
     built = {}
     for arm in ("none", "frozen", "warm_start"):
         cfg = compose("experiment=create_transfer", f"adviser={arm}", *over)
-        log_table, _, path = load_real(cfg)
-        table, ranges = question_table(log_table, cfg.transfer.questions, cfg.transfer.features, str(path))
-        advisers = get_advisers(cfg, Tracker(cfg.tracking.uri, "t", enabled=False))
-        built[arm] = (real_topology(cfg, table, ranges, advisers), advisers)
+        _, advisers, at = _build(cfg)
+        built[arm] = (at, advisers)
     (t_none, h_none, n_none), _ = built["none"]
     (t_frz, h_frz, n_frz), adv_f = built["frozen"]
     (t_ws, h_ws, n_ws), adv_w = built["warm_start"]
@@ -78,15 +87,12 @@ def test_lightbump_transfer_on_a_real_roomba_log(compose, tmp_path):
 def test_ensemble_members_differ_and_each_feeds_the_real_gvfs(compose, tmp_path):
     cfg = compose("experiment=create_transfer", "adviser=ensemble", "adviser.ensemble_size=3",
                   *_small(tmp_path, "transfer.sim_duration_s=20", "transfer.real_max_s=20"))
-    log_table, _, path = load_real(cfg)
-    table, ranges = question_table(log_table, cfg.transfer.questions, cfg.transfer.features, str(path))
-    advisers = get_advisers(cfg, Tracker(cfg.tracking.uri, "t", enabled=False))
+    table, advisers, (topo, hordes, real_names) = _build(cfg)
     assert len(advisers) == 3
     # differently randomised simulations: no two members learned the same weights
     for i in range(3):
         for j in range(i):
             assert np.abs(advisers[i].weights - advisers[j].weights).max() > 1e-6
-    topo, hordes, real_names = real_topology(cfg, table, ranges, advisers)
     assert [L.name for L in topo.layers] == ["adviser0", "adviser1", "adviser2", "real"]
     for i in range(3):  # each member frozen with its own weights
         assert np.all(hordes[i].alpha == 0.0)
@@ -105,7 +111,7 @@ def test_ensemble_members_differ_and_each_feeds_the_real_gvfs(compose, tmp_path)
 def test_loo_calibration_never_reads_the_scored_log(compose, tmp_path, monkeypatch):
     """transfer.calibration.mode=loo: the adviser's simulator is calibrated on the pool's other logs only."""
     import sim.calibrate as cal
-    from transfer.experiments.transfer import simulate_sessions
+    from transfer.sim2real import calibrate_sim, simulate_sessions
 
     logs = sorted(CLEMSON.glob("*.txt"))[:3]
     read = []
@@ -116,11 +122,14 @@ def test_loo_calibration_never_reads_the_scored_log(compose, tmp_path, monkeypat
     cfg = compose("experiment=lightbump_transfer", "adviser=frozen", f"real.path={logs[0]}",
                   "transfer.calibration.mode=loo", f"transfer.calibration.logs={pool}", "transfer.calibration.budget=2",
                   "transfer.calibration.max_s=4", *_small(tmp_path, "transfer.sim_duration_s=4"))
-    tables = simulate_sessions(cfg, Tracker(cfg.tracking.uri, "t", enabled=False), 0)
+    plan = adviser_plan(cfg)
+    node, record = calibrate_sim(plan.sim, plan.calibration, exclude=[logs[0]])
     assert read == [[str(p) for p in logs[1:]]]  # the other two, never the scored one
+    assert record.logs_read == sorted(p.name for p in logs[1:]) and record.mode == "loo"
+    tables = simulate_sessions(node, plan, 0, Tracker(cfg.tracking.uri, "t", enabled=False), "t")
     assert len(tables) == 1
     # a second job scored on the same log reuses the calibration; another scored log gets its own
-    simulate_sessions(cfg, Tracker(cfg.tracking.uri, "t", enabled=False), 0)
+    calibrate_sim(plan.sim, plan.calibration, exclude=[logs[0]])
     assert len(read) == 1
     assert len(list((tmp_path / "cache" / "calibrations").glob("calib-*.json"))) == 1
 
@@ -128,10 +137,7 @@ def test_loo_calibration_never_reads_the_scored_log(compose, tmp_path, monkeypat
 def test_prior_arm_starts_as_the_adviser_and_learns_its_weight(compose, tmp_path):
     over = _small(tmp_path, "transfer.sim_duration_s=30", "transfer.real_max_s=30")
     cfg = compose("experiment=create_transfer", "adviser=prior", *over)
-    log_table, _, path = load_real(cfg)
-    table, ranges = question_table(log_table, cfg.transfer.questions, cfg.transfer.features, str(path))
-    advisers = get_advisers(cfg, Tracker(cfg.tracking.uri, "t", enabled=False))
-    topo, hordes, real_names = real_topology(cfg, table, ranges, advisers)
+    table, advisers, (topo, hordes, real_names) = _build(cfg)
     assert topo.layers[-1].prior == [f"adv0_{n}" for n in real_names]  # one prior per question, in order
     Y = topo.run(table, hordes=hordes).predictions
     own = [topo.names.index(n) for n in real_names]
@@ -142,7 +148,7 @@ def test_prior_arm_starts_as_the_adviser_and_learns_its_weight(compose, tmp_path
 
 def test_the_seed_varies_the_advisers_session_as_configured(compose):
     from omegaconf import OmegaConf
-    from transfer.experiments.transfer import vary_session
+    from transfer.sim2real import vary_session
 
     cfg = compose("experiment=lightbump_transfer", "adviser=frozen")
     node = OmegaConf.to_container(cfg.sim, resolve=True)
@@ -156,3 +162,43 @@ def test_the_seed_varies_the_advisers_session_as_configured(compose):
     assert vary_session(node, OmegaConf.to_container(off.transfer.session_variation), 0) == node
     with pytest.raises(ValueError, match="transfer.session_variation: 'arena.walls.3.distance' is not a setting"):
         vary_session(node, [{"path": "arena.walls.3.distance", "low": 0, "high": 1}], 0)
+
+
+@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+def test_nested_loo_job_makes_selection_runs_that_never_read_the_log_they_serve(compose, tmp_path, monkeypatch):
+    """transfer.calibration.nested=true: a job scored on log B also runs, for every other log A of the pool, a
+    selection run whose simulator was calibrated without A and B; every run's tags say what its calibration read,
+    and that is what it read."""
+    from mlflow.tracking import MlflowClient
+
+    import sim.calibrate as cal
+
+    logs = sorted(CLEMSON.glob("*.txt"))[:3]
+    read = []
+    real_read_logs = cal.read_logs
+    monkeypatch.setattr(cal, "read_logs", lambda paths, **kw: (read.append(sorted(Path(p).name for p in paths)),
+                                                                 real_read_logs(paths, **kw))[1])
+    pool = "[" + ",".join(str(p) for p in logs) + "]"
+    cfg = compose("experiment=lightbump_transfer", "adviser=frozen", f"real.path={logs[0]}",
+                  "transfer.calibration.mode=loo", "transfer.calibration.nested=true", f"transfer.calibration.logs={pool}",
+                  "transfer.calibration.budget=2", "transfer.calibration.max_s=4", "transfer.real_max_s=10",
+                  "adviser.register=false", "plot.enabled=false",
+                  *_small(tmp_path, "transfer.sim_duration_s=4", "transfer.sweep=nested"))
+    run(cfg, tmp_path / "out")
+    c = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    runs = c.search_runs([e.experiment_id for e in c.search_experiments()], "tags.stage = 'real'")
+    by_for = {r.data.tags["selection_for"]: r for r in runs}
+    names = [p.name for p in logs]
+    assert sorted(by_for) == ["", names[1], names[2]]  # the scoring run and one selection run per other log
+    for served, r in by_for.items():
+        t = r.data.tags
+        assert t["real_log"] == names[0] and t["calibration_mode"] == "loo"
+        excluded = {names[0], served} - {""}
+        assert t["calibration_logs"].split(",") == sorted(set(names) - excluded)
+        assert not excluded & set(t["calibration_logs"].split(","))
+    # what the calibrations really read: the three pools, none holding the log a run serves or is scored on
+    assert sorted(read) == sorted([sorted(names[1:]), [names[2]], [names[1]]])
+    assert len({r.data.tags["config_hash"] for r in runs}) == 3  # each its own config for the report and resume
+    # resume: the job again reuses every run (its scoring run FINISHED last)
+    run(cfg, tmp_path / "out2")
+    assert len(c.search_runs([e.experiment_id for e in c.search_experiments()], "tags.stage = 'real'")) == 3

@@ -12,6 +12,8 @@ Every arm learns the same questions on the same real log with the same own featu
 * ``sim_domain``: the simulator domain the advisers learn in: ``"sim"`` (``sim.domain``) or ``"ensemble"``
   (``ensemble_domain``, randomised per member).
 
+An arm is plain data; ``transfer.config.transfer_inputs`` / ``adviser_plan`` resolve it against a config once.
+
 Adding an arm is one entry in :data:`ARMS` and one file in ``conf/adviser/``.
 """
 from __future__ import annotations
@@ -33,25 +35,6 @@ class Arm:
     prior: bool = False
     n_advisers: Union[int, str] = 0
     sim_domain: Optional[str] = None  # "sim" | "ensemble" | None (no adviser)
-
-    def count(self, cfg) -> int:
-        """The number of advisers this arm needs under ``cfg``."""
-        return int(cfg.adviser.ensemble_size) if self.n_advisers == "ensemble_size" else int(self.n_advisers)
-
-    def domain(self, cfg):
-        """The simulator domain node the advisers learn in (None for the baseline)."""
-        if self.sim_domain is None or cfg.sim is None:
-            return None
-        if self.sim_domain == "ensemble":
-            if cfg.ensemble_domain is None:
-                raise ValueError(f"adviser={self.name} needs `ensemble_domain` (a conf/sim/domain profile with "
-                                 "randomize ranges)")
-            return cfg.ensemble_domain
-        return cfg.sim.domain
-
-    def domain_name(self, cfg) -> str:
-        d = self.domain(cfg)
-        return "" if d is None else str(d.get("name", ""))
 
 
 ARMS = {a.name: a for a in (

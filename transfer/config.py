@@ -2,6 +2,10 @@
 
 Registered with Hydra's ConfigStore as ``base_config``; ``conf/config.yaml`` lists it first in its defaults, so the
 composed config is typed and closed: an unknown key or a value of the wrong type fails at start-up, naming the key.
+
+:func:`transfer_inputs` and :func:`adviser_plan` resolve a composed config into the typed inputs of the transfer
+pipeline (``transfer.sim2real``), once, for the offline experiment and the live loop alike: below them nothing reads
+the config.
 """
 from __future__ import annotations
 
@@ -10,10 +14,12 @@ from typing import Any, List, Optional
 
 from hydra.core.config_store import ConfigStore
 
+from .sim2real.inputs import Variation as VariationConfig
+from .sim2real.questions import Question as QuestionConfig
 from .topology import FeaturesDef, LayerDef, LearnerDef
 
 __all__ = ["Config", "PathsConfig", "ExperimentConfig", "QuestionConfig", "AdviserConfig", "TransferConfig", "FeatureDefaults", "TopologyConfig", "TrackingConfig", "EvaluationConfig",
-           "PulsesConfig", "PlotConfig", "register", "check_schema"]
+           "PulsesConfig", "PlotConfig", "register", "check_schema", "transfer_inputs", "adviser_plan"]
 
 
 @dataclass
@@ -85,17 +91,6 @@ class PulsesConfig:
 
 
 @dataclass
-class QuestionConfig:
-    """One prediction target of the transfer experiment, asked at several timescales."""
-
-    name: str = ""
-    target: str = ""  # a log column
-    timescales: List[float] = field(default_factory=list)  # steps
-    scale: float = 1.0  # cumulant = target / scale (e.g. 4095: a 0-4095 signal normalised to [0, 1])
-    threshold: Optional[float] = None  # when set: cumulant = 1 if target > threshold else 0 (a boolean question)
-
-
-@dataclass
 class AdviserConfig:
     arm: str = "none"  # frozen | none | warm_start | ensemble
     uri: Optional[str] = None  # an existing adviser (folder, runs:/RUN/adviser, models:/NAME/VERSION); else trained
@@ -104,16 +99,6 @@ class AdviserConfig:
     register: bool = True  # register trained advisers in the MLflow model registry
     # the advisers' own learner (in simulation); the real GVFs' `learner` can be swept without retraining them
     learner: LearnerDef = field(default_factory=LearnerDef)
-
-
-@dataclass
-class VariationConfig:
-    """One simulator setting that the seed varies between the advisers' sessions: a dotted path into the sim config
-    (e.g. ``arena.robot_start.yaw_deg``, ``arena.walls.0.distance``), drawn uniformly from [low, high]."""
-
-    path: str = ""
-    low: float = 0.0
-    high: float = 0.0
 
 
 @dataclass
@@ -126,6 +111,9 @@ class CalibrationConfig:
     seed: int = 0  # CMA-ES seed; a calibration is cached by its logs' content, ranges, budget and seed
     n_jobs: int = 1  # parallel simulations inside one job (a sweep already runs jobs in parallel)
     max_s: Optional[float] = None  # calibrate on the first seconds of each log only
+    # with mode=loo: also run, for every other log A of `logs`, a selection run calibrated without A and the scored
+    # log (tag selection_for=A), so that the report can choose A's step size without A ever being read
+    nested: bool = False
 
 
 @dataclass
@@ -189,3 +177,61 @@ def register() -> None:
 
 
 register()
+
+
+# ------------------------------------------------------------------------------------------ resolution
+def transfer_inputs(cfg):
+    """The :class:`transfer.sim2real.TransferInputs` of a composed config: the arm (resolved once), the questions, the
+    real GVFs' features and learner (plain dataclasses, not config nodes)."""
+    from omegaconf import OmegaConf
+
+    from .arms import get_arm
+    from .sim2real import TransferInputs
+
+    if not cfg.transfer.questions:
+        raise ValueError("transfer.questions: no questions")
+    return TransferInputs(setting=str(cfg.transfer.setting), arm=get_arm(cfg.adviser.arm),
+                          questions=list(OmegaConf.to_object(cfg.transfer.questions)),
+                          features=OmegaConf.to_object(cfg.transfer.features), learner=OmegaConf.to_object(cfg.learner),
+                          feature_defaults=OmegaConf.to_container(cfg.features), adviser_tiles=int(cfg.adviser.tiles))
+
+
+def adviser_plan(cfg, arm=None):
+    """The :class:`transfer.sim2real.AdviserPlan` of a composed config: how many advisers the arm needs, from where
+    (``adviser.uri``, else trained in the arm's simulator domain: ``sim.domain``, or ``ensemble_domain`` for the
+    ensemble), the sessions, their variation, the advisers' learner, the calibration."""
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    from .arms import get_arm
+    from .sim2real import AdviserPlan, CalibrationPlan
+
+    arm = arm or get_arm(cfg.adviser.arm)
+    T, A = cfg.transfer, cfg.adviser
+    n = int(A.ensemble_size) if arm.n_advisers == "ensemble_size" else int(arm.n_advisers)
+    sim, domain_name = None, ""
+    if arm.sim_domain is not None and cfg.sim is not None:
+        if arm.sim_domain == "ensemble" and cfg.ensemble_domain is None:
+            raise ValueError(f"adviser={arm.name} needs `ensemble_domain` (a conf/sim/domain profile with randomize "
+                             "ranges)")
+        domain = cfg.ensemble_domain if arm.sim_domain == "ensemble" else cfg.sim.domain
+        sim = OmegaConf.to_container(cfg.sim, resolve=True)
+        sim["domain"] = OmegaConf.to_container(domain, resolve=True)
+        domain_name = str(sim["domain"].get("name", ""))
+    C = T.calibration
+    mapping = OmegaConf.to_container(cfg.real, resolve=True) if cfg.get("real") is not None else None
+    calibration = CalibrationPlan(mode=str(C.mode), logs=[Path(p) for p in C.logs], budget=int(C.budget),
+                                  seed=int(C.seed), n_jobs=int(C.n_jobs), max_s=C.max_s,
+                                  mapping=mapping if mapping and "options" in mapping else None,
+                                  cache_dir=Path(cfg.paths.cache) / "calibrations", nested=bool(C.nested))
+    if n and not A.uri:
+        calibration.check()
+    if domain_name and calibration.mode != "none":
+        domain_name = f"{domain_name}-calibrated-{calibration.mode}"
+    uris = [u.strip() for u in str(A.uri).split(",")] if A.uri else []
+    return AdviserPlan(n=n, uris=uris, sim=sim, sim_domain=domain_name, sessions=int(T.sim_sessions),
+                       duration_s=float(T.sim_duration_s), variation=list(OmegaConf.to_object(T.session_variation)),
+                       seed=int(cfg.seed), learner=OmegaConf.to_object(A.learner),
+                       register_name=f"{T.setting}_adviser" if A.register else None, cache_dir=Path(cfg.paths.cache),
+                       calibration=calibration, progress=bool(cfg.progress))

@@ -19,8 +19,6 @@ import json
 import logging
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
 from .provenance import code_version, content_hash
 
 log = logging.getLogger(__name__)
@@ -30,19 +28,27 @@ __all__ = ["config_hash", "input_files", "inputs_hash", "resume_tags", "find_fin
 VOLATILE = ("hydra", "progress", "tracking", "plot", "resume", "paths")
 
 
-def config_hash(cfg) -> str:
-    d = OmegaConf.to_container(cfg, resolve=True)
-    for k in VOLATILE:
-        d.pop(k, None)
+def _get(d: dict, path: str):
+    for part in path.split("."):
+        if not isinstance(d, dict) or part not in d:
+            return None
+        d = d[part]
+    return d
+
+
+def config_hash(config: dict) -> str:
+    """The hash of a resolved config (a plain dict: ``OmegaConf.to_container(cfg, resolve=True)``) without its
+    volatile parts."""
+    d = {k: v for k, v in config.items() if k not in VOLATILE}
     if isinstance(d.get("transfer"), dict):
-        d["transfer"].pop("sweep", None)
+        d["transfer"] = {k: v for k, v in d["transfer"].items() if k != "sweep"}
     return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:20]
 
 
-def input_files(cfg) -> list[Path]:
+def input_files(config: dict) -> list[Path]:
     """The files and folders whose content a job's result depends on, beyond its config and the code."""
     out = []
-    real = OmegaConf.select(cfg, "real.path")
+    real = _get(config, "real.path")
     if real:
         for part in str(real).split(","):
             p = Path(part.strip())
@@ -50,22 +56,23 @@ def input_files(cfg) -> list[Path]:
             side = p.with_name(p.name + ".times.csv")
             if side.exists():
                 out.append(side)
-    out += [Path(p) for p in (OmegaConf.select(cfg, "transfer.calibration.logs") or [])
-            if OmegaConf.select(cfg, "transfer.calibration.mode") not in (None, "none")]
-    uri = OmegaConf.select(cfg, "adviser.uri")
+    if _get(config, "transfer.calibration.mode") not in (None, "none"):
+        out += [Path(p) for p in (_get(config, "transfer.calibration.logs") or [])]
+    uri = _get(config, "adviser.uri")
     if uri:
         out += [Path(u.strip()) for u in str(uri).split(",") if Path(u.strip()).exists()]
     return out
 
 
-def inputs_hash(cfg) -> str:
-    parts = [f"{p}={content_hash(p) if p.exists() else 'missing'}" for p in input_files(cfg)]
+def inputs_hash(config: dict) -> str:
+    parts = [f"{p}={content_hash(p) if p.exists() else 'missing'}" for p in input_files(config)]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
 
 
-def resume_tags(cfg) -> dict:
-    """The tags that identify a job's result: config_hash, inputs_hash, code_version and resume_key."""
-    tags = {"config_hash": config_hash(cfg), "inputs_hash": inputs_hash(cfg), "code_version": code_version()}
+def resume_tags(config: dict) -> dict:
+    """The tags that identify a job's result (``config``: the resolved config as a plain dict): config_hash,
+    inputs_hash, code_version and resume_key."""
+    tags = {"config_hash": config_hash(config), "inputs_hash": inputs_hash(config), "code_version": code_version()}
     key = "|".join(tags[k] for k in ("config_hash", "inputs_hash", "code_version"))
     tags["resume_key"] = hashlib.sha256(key.encode()).hexdigest()[:20]
     return tags

@@ -19,7 +19,7 @@ from .locks import locked
 
 log = logging.getLogger(__name__)
 
-__all__ = ["resolve_uri", "Tracker", "Run", "flatten", "sweep_tag", "sweep_filter"]
+__all__ = ["resolve_uri", "Tracker", "Run", "flatten", "sweep_tag", "sweep_filter", "tracker_from"]
 
 MAX_PARAM_LEN = 6000
 #: Characters MLflow allows in a tag key; a sweep name becomes part of one (its membership tag).
@@ -208,3 +208,10 @@ class Tracker:
 
     def add_to_sweep(self, run_id: str, sweep: str) -> None:
         self.existing(run_id).set_tags({sweep_tag(sweep): "1"})
+
+
+def tracker_from(settings, experiment: str) -> Tracker:
+    """The Tracker of a ``tracking`` settings object (``transfer.config.TrackingConfig``: uri, experiment_name,
+    artifact_root, enabled, retries) for ``experiment`` (unless the settings name their own)."""
+    return Tracker(settings.uri, settings.experiment_name or experiment, settings.artifact_root,
+                   enabled=settings.enabled, retries=settings.retries)

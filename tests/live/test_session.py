@@ -3,7 +3,7 @@ sqlite store): counts on both ends, replay of the capture, and the faults (silen
 
 The server counts the frames it wrote whole to the pty; the live side counts the frames its parser accepted -- two
 independent counts that must agree.  The replay is the offline path (``load_log`` of the capture through the
-``oi_stream`` mapping, ``question_table``, ``real_topology``, ``Topology.run``), not the live code.
+``oi_stream`` mapping, ``question_table``, ``arm_topology``, ``Topology.run``), not the live code.
 """
 from __future__ import annotations
 
@@ -33,15 +33,17 @@ def _replay(cfg, capture: Path) -> tuple[list, np.ndarray]:
     """The offline real stage's learning on the capture (what `transfer.app real=oi_stream real.path=...` runs)."""
     from omegaconf import OmegaConf
 
-    from transfer.experiments.transfer import get_advisers, question_table, real_topology
+    from transfer.config import adviser_plan, transfer_inputs
     from transfer.experiments.common import tracker_for
     from transfer.logs import load_log
+    from transfer.sim2real import arm_topology, obtain_advisers, question_table
 
     mapping = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "real" / "oi_stream.yaml"))
     log_table, _ = load_log(capture, mapping=mapping)
-    table, ranges = question_table(log_table, cfg.transfer.questions, cfg.transfer.features, str(capture))
-    advisers = get_advisers(cfg, tracker_for(cfg))
-    topo, hordes, _ = real_topology(cfg, table, ranges, advisers)
+    inputs = transfer_inputs(cfg)
+    table, ranges = question_table(log_table, inputs.questions, inputs.features, str(capture))
+    advisers, _ = obtain_advisers(inputs, adviser_plan(cfg), tracker_for(cfg))
+    topo, hordes, _ = arm_topology(inputs, list(table), ranges, advisers)
     return topo.names, topo.run(table, hordes=hordes).predictions
 
 

@@ -37,11 +37,13 @@ def _finished_before(cfg, out_dir: Path) -> dict | None:
     import json
     import logging
 
+    from omegaconf import OmegaConf
+
     from ..resume import find_finished, resume_tags
     from .common import sweep_name, tracker_for
 
     tracker = tracker_for(cfg)
-    tags = resume_tags(cfg)
+    tags = resume_tags(OmegaConf.to_container(cfg, resolve=True))
     r = find_finished(tracker, tags)
     if r is None:
         return None

@@ -21,7 +21,7 @@ from ..plots import plot_learning_curves, plot_predictions
 from ..provenance import git_commit
 from ..resume import resume_tags
 from ..topology import Topology, TopologyResult
-from ..tracking import Tracker, flatten, sweep_tag
+from ..tracking import Tracker, flatten, sweep_tag, tracker_from
 
 log = logging.getLogger(__name__)
 
@@ -110,16 +110,14 @@ def sweep_name(cfg) -> str:
 
 def tracker_for(cfg, name: str | None = None) -> Tracker:
     """The Tracker of ``cfg.tracking`` for this experiment (or ``name``)."""
-    tr = cfg.tracking
-    return Tracker(tr.uri, tr.experiment_name or name or cfg.experiment.name, tr.artifact_root, enabled=tr.enabled,
-                   retries=tr.retries)
+    return tracker_from(OmegaConf.to_object(cfg.tracking), name or cfg.experiment.name)
 
 
 def run_tags(cfg, extra: Mapping[str, str] | None = None) -> dict:
     """The tags of a job's main run: what it is, which sweep it belongs to, and its resume identity."""
     sweep = sweep_name(cfg)
     return {"experiment": cfg.experiment.name, "family": cfg.experiment.family, "seed": str(cfg.seed),
-            "git_commit": git_commit(), "sweep": sweep, sweep_tag(sweep): "1", **resume_tags(cfg), **(extra or {})}
+            "git_commit": git_commit(), "sweep": sweep, sweep_tag(sweep): "1", **resume_tags(OmegaConf.to_container(cfg, resolve=True)), **(extra or {})}
 
 
 def write_outputs(cfg, out_dir: Path, topology: Topology, table: Mapping[str, np.ndarray], learned: Learned,

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from ..experiments.transfer import question_table
+from ..sim2real import question_table
 
 __all__ = ["LiveLearner"]
 

@@ -1,7 +1,7 @@
 """One live session: set up the robot and the learners, learn from the stream, stop safely, record and report.
 
 Set-up: the port (pyserial, baud from the robot; opened first, so that a wrong port fails at once), the advisers
-(cache, training, or ``adviser.uri``, as offline), the real topology of the experiment (``real_topology``, as
+(cache, training, or ``adviser.uri``, as offline), the real topology of the experiment (``transfer.sim2real.arm_topology``, as
 offline), then Start, Safe and Stream for exactly the packets the experiment's signals come from
 (:data:`transfer.logs.schema.FIELDS` gives each signal's packet), plus packets 7 (bumps, wheel drops) and 9-12
 (cliffs) when it drives, for the safety stop.
@@ -46,8 +46,9 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from ..experiments.common import tracker_for
-from ..experiments.transfer import get_advisers, question_table, real_topology
+from ..config import adviser_plan, transfer_inputs
+from ..sim2real import arm_topology, obtain_advisers, question_table
+from ..tracking import tracker_from
 from ..logs.oi import STREAM_PERIOD_S
 from ..logs.schema import FIELDS
 from .capture import CaptureWriter
@@ -130,18 +131,25 @@ def _schedule(cfg):
 
 
 def _learning_setup(cfg, tracker):
-    """Advisers and the real topology, built as the offline real stage builds them, from the signal names alone."""
-    T = cfg.transfer
-    names = list(dict.fromkeys([s.name for s in T.features.signals] + [q.target for q in T.questions]))
-    for q in T.questions:
+    """Advisers and the real topology, built by the transfer pipeline as the offline real stage builds them, from the
+    signal names alone (a live session has no log to take ranges from: every target needs a schema range)."""
+    inputs = transfer_inputs(cfg)
+    plan = adviser_plan(cfg, inputs.arm)
+    if plan.calibration.mode == "loo":
+        raise ValueError("transfer.calibration.mode=loo leaves the scored log out of the calibration, and a live "
+                         "session scores no log: use mode=all (calibrated on every log of transfer.calibration.logs)")
+    names = list(dict.fromkeys([s.name for s in inputs.features.signals] + [q.target for q in inputs.questions]))
+    for q in inputs.questions:
         f = FIELDS.get(q.target)
         if q.threshold is None and (f is None or f.low is None or f.high is None):
             raise ValueError(f"transfer.questions: '{q.name}' target '{q.target}' has no range in the log schema; "
                              f"offline it is taken from the whole log, which a live session does not have")
     zeros = pd.DataFrame({n: np.zeros(2) for n in names})
-    table, ranges = question_table(zeros, T.questions, T.features, "live set-up")
-    advisers = get_advisers(cfg, tracker)
-    topo, hordes, real_names = real_topology(cfg, table, ranges, advisers)
+    table, ranges = question_table(zeros, inputs.questions, inputs.features, "live set-up")
+    tags = {"setting": inputs.setting, "arm": inputs.arm.name, "seed": str(cfg.seed), "sim_domain": plan.sim_domain,
+            "experiment": cfg.experiment.name}
+    advisers, _ = obtain_advisers(inputs, plan, tracker, tags)
+    topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers)
     return topo, hordes, real_names, advisers
 
 
@@ -363,7 +371,7 @@ def run_session(cfg) -> SessionEnd:
     with _Signals() as sig:
         try:
             link = RobotLink(str(cfg.port), baud, robot=robot)  # first: a wrong port fails before any training
-            tracker = tracker_for(cfg)
+            tracker = tracker_from(OmegaConf.to_object(cfg.tracking), cfg.experiment.name)
             topo, hordes, real_names, advisers = _learning_setup(cfg, tracker)
             headline = [n for n in cfg.experiment.headline if n in topo.names] or real_names[:3]
             learner = LiveLearner(topo, hordes, cfg.transfer.questions, cfg.transfer.features, STREAM_PERIOD_S)

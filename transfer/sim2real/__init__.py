@@ -1,0 +1,28 @@
+"""The transfer pipeline (Sherstan & Pilarski, Sec. V.A and Fig. 6): what builds a sim-to-real transfer run, from plain
+typed values.  The offline experiment (``transfer.experiments.transfer``) and the live loop (``transfer.live``) both
+compose it; neither imports the other, and nothing here reads a Hydra config (``transfer.config.transfer_inputs`` and
+``adviser_plan`` turn a composed config into the values below).
+
+==================  =================================================================================================
+``inputs``          :class:`TransferInputs` (the arm, the questions, the real GVFs' features and learner) and
+                    :class:`AdviserPlan` (where the arm's advisers come from: URIs, or training in which simulator)
+``questions``       :class:`Question`; the learning table of a log (feature signals + one cumulant per question)
+``sessions``        the simulated sessions an adviser learns from, and their per-seed variation
+``calibration``     which calibrated simulator an adviser learns in (none, leave-one-log-out, all; nested
+                    leave-one-out for the runs that choose hyperparameters), and which logs it read
+``training``        an adviser learned on simulated sessions, frozen, cached, logged and registered
+``sources``         the arm's advisers: loaded from URIs or trained
+``topology``        the arm's topology on the real stream: frozen adviser layers, the real GVFs (warm start, prior)
+==================  =================================================================================================
+"""
+from .calibration import CalibrationPlan, CalibrationRecord, calibrate_sim, calibration_variants
+from .inputs import AdviserPlan, TransferInputs, Variation
+from .questions import Question, question_column, question_groups, question_table
+from .sessions import simulate_sessions, vary_session
+from .sources import obtain_advisers
+from .topology import ArmTopology, arm_topology
+from .training import train_adviser
+
+__all__ = ["TransferInputs", "AdviserPlan", "Variation", "Question", "question_column", "question_groups",
+           "question_table", "simulate_sessions", "vary_session", "CalibrationPlan", "CalibrationRecord",
+           "calibrate_sim", "calibration_variants", "train_adviser", "obtain_advisers", "ArmTopology", "arm_topology"]

@@ -1,0 +1,109 @@
+"""Which calibrated simulator an adviser learns in, and which real logs the calibration read.
+
+``mode`` (``transfer.calibration.mode``): ``none`` (the simulator as configured), ``loo`` (calibrated on the pool's
+logs but the scored one, which the calibration never opens) or ``all`` (on every log of the pool, the scored one
+included: optimistic).  Calibrations are cached by the content of the logs they used (``sim.calibrate.calibrated``),
+so the calibration of a pool is shared by every arm, seed and step size.
+
+**Nested leave-one-out** (``nested=True``, with ``mode=loo``).  Choosing the step size for scored log A from runs
+scored on B and C is leave-one-out only if those runs never saw A either; but under ``loo`` the simulator of a run on
+B is calibrated on the pool without B, which holds A.  So a job scored on B also runs, for every other log A of the
+pool, a *selection run* whose simulator is calibrated without A and B (tag ``selection_for=A``): the report chooses
+A's hyperparameters from those runs only (:func:`calibration_variants`).  Every run records the logs its calibration
+read (tag ``calibration_logs``), so a reader can check that nothing used to score A ever read A.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import List, Optional, Sequence
+
+log = logging.getLogger(__name__)
+
+__all__ = ["CalibrationPlan", "CalibrationRecord", "calibrate_sim", "calibration_variants", "MODES"]
+
+MODES = ("none", "loo", "all")
+
+
+@dataclass
+class CalibrationPlan:
+    """``transfer.calibration`` resolved: the mode, the pool of real logs, the search's budget/seed/parallelism, the
+    pool's CSV mapping (None for self-describing formats), the cache folder, and whether to run nested selection runs."""
+
+    mode: str = "none"
+    logs: List[Path] = field(default_factory=list)
+    budget: int = 60
+    seed: int = 0
+    n_jobs: int = 1
+    max_s: Optional[float] = None
+    mapping: Optional[dict] = None
+    cache_dir: Path = Path("runs/cache/calibrations")
+    nested: bool = False
+
+    def check(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"transfer.calibration.mode: '{self.mode}' (expected none, loo or all)")
+        if self.mode != "none" and not self.logs:
+            raise ValueError("transfer.calibration.logs: no logs to calibrate on (give the pool of real logs)")
+        if self.nested and self.mode != "loo":
+            raise ValueError(f"transfer.calibration.nested=true needs transfer.calibration.mode=loo (got "
+                             f"'{self.mode}'): only leave-one-out calibration can leak into the step-size selection")
+
+
+@dataclass
+class CalibrationRecord:
+    """What a run's simulator calibration was: the mode, the logs it read (basenames, sorted), the cache key."""
+
+    mode: str = "none"
+    logs_read: List[str] = field(default_factory=list)
+    key: str = ""
+
+    def tags(self) -> dict:
+        return {"calibration_mode": self.mode, "calibration_logs": ",".join(self.logs_read),
+                "calibration_key": self.key}
+
+
+def _same(a: Path, b: Path) -> bool:
+    return Path(a).resolve() == Path(b).resolve()
+
+
+def calibration_variants(plan: CalibrationPlan, scored: Path) -> list[tuple[str, list[Path]]]:
+    """The runs a job scored on ``scored`` makes: ``[(selection_for, excluded logs)]``; first the scoring run
+    (``selection_for = ""``), then, in nested mode, one selection run per other log A of the pool (excluding A and the
+    scored log)."""
+    plan.check()
+    if plan.mode != "loo":
+        return [("", [])]
+    if not any(_same(p, scored) for p in plan.logs):
+        raise ValueError(f"transfer.calibration.mode=loo: the scored log {scored} is not among "
+                         f"transfer.calibration.logs (leave-one-out leaves the scored log out of that pool)")
+    out = [("", [Path(scored)])]
+    if plan.nested:
+        out += [(Path(a).name, [Path(scored), Path(a)]) for a in plan.logs if not _same(a, scored)]
+    return out
+
+
+def calibrate_sim(node: dict, plan: CalibrationPlan, exclude: Sequence[Path] = (), tracker=None,
+                  tags: Optional[dict] = None) -> tuple[dict, CalibrationRecord]:
+    """The sim node calibrated as ``plan`` says, on the pool without ``exclude`` (``loo``: the scored log, and in a
+    nested selection run the log it serves too); returns the node and what the calibration read."""
+    plan.check()
+    if plan.mode == "none":
+        return node, CalibrationRecord()
+    from sim import calibrate as cal
+
+    rest = [Path(p) for p in plan.logs if not any(_same(p, x) for x in exclude)] if plan.mode == "loo" else \
+        [Path(p) for p in plan.logs]
+    if plan.mode == "loo" and not exclude:
+        raise ValueError("calibrate_sim: mode=loo needs the scored log to exclude")
+    if not rest:
+        raise ValueError(f"transfer.calibration.logs: no logs left to calibrate on once "
+                         f"{[Path(x).name for x in exclude]} are left out (the pool has {len(plan.logs)})")
+    out, key, cached = cal.calibrated(node, rest, mapping=plan.mapping, budget=int(plan.budget), seed=int(plan.seed),
+                                      cache_dir=Path(plan.cache_dir), n_jobs=int(plan.n_jobs), max_s=plan.max_s,
+                                      tracker=tracker, tags=tags)
+    out["domain"]["name"] = f"{node['domain'].get('name', '')}-calibrated-{plan.mode}"
+    log.info("sim calibrated (%s on %s, key %s, %s)", plan.mode, [p.name for p in rest], key,
+             "cached" if cached else "computed")
+    return out, CalibrationRecord(plan.mode, sorted(p.name for p in rest), key)

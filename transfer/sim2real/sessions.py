@@ -1,0 +1,61 @@
+"""The simulated sessions an adviser learns from: the arm's simulator, varied per seed, cached (``transfer.simcache``)."""
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ..simcache import sim_key, simulate_cached
+from ..tracking import flatten
+from .inputs import AdviserPlan, Variation
+
+__all__ = ["vary_session", "session_seed", "simulate_sessions"]
+
+
+def vary_session(node: dict, variation: Sequence[Variation | dict], seed: int) -> dict:
+    """The sim config of one session with every variation setting (a dotted path into the sim node, e.g.
+    ``arena.robot_start.yaw_deg`` or ``arena.walls.0.distance``) drawn uniformly from [low, high] by ``seed``: what the
+    seed varies in the advisers' experience (start heading, wall distance ...)."""
+    if not variation:
+        return node
+    node = copy.deepcopy(node)
+    rng = np.random.default_rng([int(seed), 0x5E55])
+    for v in variation:
+        path, lo, hi = (str(v["path"]), float(v["low"]), float(v["high"])) if isinstance(v, dict) else \
+            (str(v.path), float(v.low), float(v.high))
+        obj, parts = node, path.split(".")
+        try:
+            for part in parts[:-1]:
+                obj = obj[int(part)] if isinstance(obj, list) else obj[part]
+            leaf = int(parts[-1]) if isinstance(obj, list) else parts[-1]
+            obj[leaf]  # noqa: B018  (it must exist: a typo must not add a setting the simulator ignores)
+        except (KeyError, IndexError, ValueError, TypeError):
+            raise ValueError(f"transfer.session_variation: '{path}' is not a setting of the sim config") from None
+        obj[leaf] = float(rng.uniform(lo, hi))
+    return node
+
+
+def session_seed(seed: int, member: int, k: int) -> int:
+    """The simulator seed of session ``k`` of adviser ``member`` in a job of seed ``seed``."""
+    return int(seed) * 1000 + int(member) * 100 + int(k)
+
+
+def simulate_sessions(node: dict, plan: AdviserPlan, member: int, tracker, run_name: str,
+                      tags: Optional[dict] = None) -> list:
+    """The simulated logs of adviser ``member`` in the sim config ``node``: ``plan.sessions`` sessions of
+    ``plan.duration_s``, each varied by its seed; each a ``stage=simulate`` run (cached ones too, tagged
+    ``cached``).  Returns ``[(table, sim key)]``."""
+    tables = []
+    for k in range(int(plan.sessions)):
+        seed = session_seed(plan.seed, member, k)
+        session = vary_session(dict(node, seed=seed, duration_s=float(plan.duration_s), gui=False), plan.variation, seed)
+        key = sim_key(dict(session))
+        with tracker.run(f"{run_name}-{key}", {**(tags or {}), "stage": "simulate", "sim_key": key}) as run:
+            table, key, cached = simulate_cached(session, Path(plan.cache_dir), progress=plan.progress)
+            run.set_tags({"cached": str(cached)})
+            run.log_params(flatten({"sim": session}))
+            run.log_metrics({"sim/packets": len(table), "sim/duration_s": float(table["t"].iloc[-1])})
+        tables.append((table, key))
+    return tables
