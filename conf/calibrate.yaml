@@ -1,4 +1,4 @@
-# Primary config of `python -m sim.calibrate` (sim/calibrate.py): fit simulator parameters to real robot logs.
+# Primary config of `python -m sim.calibrate` (sim/calibrate/): fit simulator parameters to real robot logs.
 #   python -m sim.calibrate experiment=lightbump_transfer real.path=A.txt,B.txt budget=200 seed=0 \
 #       out=conf/sim/domain/calibrated.yaml
 # The simulator (`sim`) and the real-log mapping (`real`) come from the experiment; what is fitted and the

@@ -1,5 +1,5 @@
 # What `python -m sim.calibrate` fits for the light-bump setting (experiment=lightbump_transfer), and how it scores
-# a simulation against the real logs (sim/calibrate.py documents the objective).
+# a simulation against the real logs (sim/calibrate/objectives/statistics.py documents the objective).
 #
 # params: dotted paths into the composed `sim` node -> [low, high] or [low, high, log] (searched on a log scale).
 #   domain.*  domain settings (sim/config.py DomainConfig); a missing per-sensor entry is the default (gain 1,
