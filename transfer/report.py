@@ -77,21 +77,37 @@ def runs_table(tracking_uri: str, target: str) -> pd.DataFrame:
     if df.empty:
         raise SystemExit(f"transfer.report: no runs with tag stage=real in experiment or sweep '{target}'")
     df = df.drop_duplicates("run_id").rename(columns=lambda c: c[5:] if c.startswith("tags.") else c)
-    for c in ("setting", "arm", "seed", "real_log", "sim_domain", "config_hash"):
+    for c in ("setting", "arm", "seed", "real_log", "sim_domain", "config_hash", "selection_for"):
         if c not in df:
             df[c] = ""
-    df[["setting", "arm", "seed", "real_log", "sim_domain"]] = df[
-        ["setting", "arm", "seed", "real_log", "sim_domain"]].fillna("").astype(str)
+    df[["setting", "arm", "seed", "real_log", "sim_domain", "selection_for"]] = df[
+        ["setting", "arm", "seed", "real_log", "sim_domain", "selection_for"]].fillna("").astype(str)
     df["config_hash"] = df["config_hash"].replace("", np.nan).fillna(df["run_id"])
+    df["code_version"] = (df["code_version"] if "code_version" in df else pd.Series(np.nan, index=df.index)).replace(
+        "", np.nan).fillna("unknown").astype(str)
+    # calibration_mode: the tag; on runs made before it, what the sim domain's name says (transfer._tags appends
+    # "-calibrated-<mode>"), else none.  calibration_logs stays None where the tag is absent (unknown).
+    mode = df["calibration_mode"] if "calibration_mode" in df else pd.Series(np.nan, index=df.index)
+    named = df.sim_domain.str.extract(r"-calibrated-(loo|all)$", expand=False)
+    df["calibration_mode"] = mode.replace("", np.nan).fillna(named).fillna("none").astype(str)
+    if "calibration_logs" not in df:
+        df["calibration_logs"] = None
+    df["calibration_logs"] = df["calibration_logs"].astype(object).where(df["calibration_logs"].notna(), None)
     # the baseline does not use the simulator: one cell per setting, whatever sim domain its job named
     df.loc[df.arm == BASELINE, "sim_domain"] = ""
     return once_per_config(df)
 
 
 def once_per_config(df: pd.DataFrame) -> pd.DataFrame:
-    """Count each config once: per ``config_hash`` its latest FINISHED run, else its latest run (a failed cell)."""
-    df = df.assign(_ok=df.status == "FINISHED").sort_values(["_ok", "start_time"])
-    return df.groupby("config_hash", sort=False).tail(1).drop(columns="_ok").reset_index(drop=True)
+    """Count each config once: per ``config_hash`` its latest run by start time, whatever its status or code version
+    (a rerun that FAILED is a failure, whatever older runs say; one still RUNNING is running, not a result), with
+    ``older_runs`` and ``older_finished``: how many earlier runs of the config it supersedes, how many of them had
+    FINISHED."""
+    df = df.sort_values("start_time", kind="stable").reset_index(drop=True)
+    by = df.groupby("config_hash", sort=False)
+    fin = (df.status == "FINISHED").astype(int)
+    df = df.assign(older_runs=by.cumcount(), older_finished=fin.groupby(df.config_hash).cumsum() - fin)
+    return df.groupby("config_hash", sort=False).tail(1).reset_index(drop=True)
 
 
 def _mean_of(df: pd.DataFrame, prefix: str) -> pd.Series:
@@ -169,34 +185,68 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     rat = {rule: stats.ratios(sel[rule]) for rule in stats.RULES}
     curves = Curves(client) if client is not None else None
     dt = df.groupby("real_log")["dt"].median().to_dict()
-    counts = df.groupby(CELL_COLS).agg(runs_finished=("status", lambda s: int((s == "FINISHED").sum())),
-                                       runs_failed=("status", lambda s: int((s != "FINISHED").sum())))
+    state = df.status.map(stats.run_state)
+    counts = df.assign(_fin=state == "finished", _fail=state == "failed", _run=state == "running",
+                       _rerun=(state != "finished") & (df.get("older_finished", 0) > 0)).groupby(CELL_COLS).agg(
+        runs_finished=("_fin", "sum"), runs_failed=("_fail", "sum"), runs_running=("_run", "sum"),
+        reruns_not_finished=("_rerun", "sum"))
+    versions = {str(k): int(v) for k, v in df.code_version.value_counts().items()} if "code_version" in df else {}
+    warnings = []
+    if len(versions) > 1:
+        warnings.append(f"the counted runs come from {len(versions)} code versions: "
+                        + ", ".join(f"{v} ({n} runs)" for v, n in versions.items()))
+        log.warning("%s", warnings[-1])
     n_settings = df.setting.nunique()
     domains = df[df.arm != BASELINE].groupby(["setting", "arm"]).sim_domain.nunique().to_dict()
-    rows, metrics, doc = [], {}, {"swept": hps, "rules": RULE_TEXT, "cells": {}, "curves": {}, "sensitivity": {}}
+    rows, metrics = [], {}
+    doc = {"swept": hps, "rules": RULE_TEXT, "outcomes": OUTCOME_TEXT, "code_versions": versions,
+           "warnings": warnings, "cells": {}, "curves": {}, "sensitivity": {}}
     for cell, c in counts.iterrows():
         setting, arm, dom, learner = cell
         key = cell_key(arm, learner, setting, dom, n_settings, domains.get((setting, arm), 1) > 1)
         s_loo = _of(sel["loo"], cell)
-        real_pl = _of(pl, cell)
-        real_pl = real_pl[real_pl.log_role == "real"]
+        s_loo_ok = s_loo[s_loo.status == stats.SCORED]
+        cell_pl = _of(pl, cell)
+        real_pl = cell_pl[(cell_pl.log_role == "real") & (cell_pl.selection_for == "")]
+        is_base = arm == BASELINE and learner == "fixed"
         row = {"setting": setting, "arm": arm, "sim_domain": dom, "learner": learner, "key": key,
                "runs_finished": int(c.runs_finished), "runs_failed": int(c.runs_failed),
+               "runs_running": int(c.runs_running),
                "n_logs": int(real_pl.real_log.nunique()), "n_seeds": int(real_pl.n_seeds.max()) if len(real_pl) else 0,
                "seeds_vary": bool(real_pl.seeds_vary.any()), "selected_loo": _hp_text(s_loo, hps),
-               "auc_nrmse": float(s_loo.auc.mean()) if len(s_loo) else np.nan,
-               "nrmse_final": float(s_loo.final.mean()) if len(s_loo) else np.nan}
+               "auc_nrmse": float(s_loo_ok.auc.mean()) if len(s_loo_ok) else np.nan,
+               "nrmse_final": float(s_loo_ok.final.mean()) if len(s_loo_ok) else np.nan}
         entry = {"key": key, **{k: row[k] for k in ("setting", "arm", "sim_domain", "learner", "n_logs", "n_seeds",
-                                                     "seeds_vary", "runs_finished", "runs_failed")},
-                 "per_log": _per_log_doc(real_pl, hps, pl, cell), "selected": {}, "ratios": {},
-                 "transfer_metrics": {}}
+                                                     "seeds_vary", "runs_finished", "runs_failed", "runs_running")},
+                 "calibration_mode": sorted(set(_of(df, cell).calibration_mode)) if "calibration_mode" in df else
+                 ["none"], "nested_selection": bool(cell_pl.nested_needed.any()),
+                 "per_log": _per_log_doc(real_pl, hps, pl, cell), "selected": {}, "log_status": {}, "runs_used": {},
+                 "n_logs_scored": {}, "ratios": {}, "transfer_metrics": {}}
+        nested_pl = cell_pl[cell_pl.selection_for != ""]
+        if len(nested_pl):
+            entry["per_log_selection"] = {a: _per_log_doc(g, hps, None, cell)
+                                          for a, g in nested_pl.groupby("selection_for")}
         for rule in stats.RULES:
-            entry["selected"][rule] = {r.real_log: {h: float(r[h]) for h in hps} for _, r in _of(sel[rule], cell).iterrows()}
+            s = _of(sel[rule], cell)
+            entry["selected"][rule] = {r.real_log: {h: float(r[h]) for h in hps} for _, r in s.iterrows()
+                                       if all(np.isfinite(r[h]) for h in hps) and r.status != stats.NOT_APPLICABLE}
+            entry["log_status"][rule] = {r.real_log: {"status": r.status, "detail": r.detail} for _, r in s.iterrows()}
+            entry["runs_used"][rule] = {r.real_log: {"scored": list(r.scored_ids), "selection": list(r.selection_ids)}
+                                        for _, r in s.iterrows()}
+            entry["n_logs_scored"][rule] = int((s.status == stats.SCORED).sum())
+            if is_base:
+                row[f"n_logs_{rule}"] = entry["n_logs_scored"][rule]
+                continue
             r = _of(rat[rule], cell)
-            if arm == BASELINE and learner == "fixed" or not len(r):
+            row[f"n_logs_{rule}"] = len(r)
+            if not len(r):
                 continue
             iv = stats.interval(r.auc_ratio)
-            entry["ratios"][rule] = {**iv, "per_log": dict(zip(r.real_log, r.auc_ratio.astype(float)))}
+            unpaired = _of(stats.ratios(sel[rule], keep_unpaired=True), cell)
+            unpaired = unpaired[unpaired.auc_ratio.isna()]
+            entry["ratios"][rule] = {**iv, "per_log": dict(zip(r.real_log, r.auc_ratio.astype(float))),
+                                     "not_paired": {u.real_log: {"status": u.status, "status_base": u.status_base}
+                                                    for _, u in unpaired.iterrows()}}
             row.update({f"auc_ratio_{rule}": iv["mean"], f"auc_ratio_{rule}_ci_low": iv["ci_low"],
                         f"auc_ratio_{rule}_ci_high": iv["ci_high"]})
             if rule == "loo":
@@ -215,13 +265,14 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
                     row[m] = tm[m]["mean"]
             if "robot_time_saved" in tm:
                 row["time_base_s"] = tm["time_to_threshold_base_s"]["mean"]
+                row["saving_bound"] = tm["robot_time_saved"]["bound"]
                 entry["sentence"] = row["sentence"] = _sentence(row, tm, hps)
             metrics[f"transfer/auc_ratio/{key}"] = row["auc_ratio_loo"]  # the headline, as before: LOO
-        row["status"] = f"{int(c.runs_failed)} FAILED" if c.runs_failed else "ok"
+        row["status"] = entry["status"] = _status(c, {rule: _of(sel[rule], cell) for rule in stats.RULES})
         rows.append(row)
         doc["cells"][key] = entry
-        if curves is not None and len(s_loo):
-            mc = [curves.mean(ids) for ids in s_loo.run_ids]
+        if curves is not None and len(s_loo_ok):
+            mc = [curves.mean(ids) for ids in s_loo_ok.run_ids]
             mc = [m for m in mc if m is not None]
             if mc:
                 n = min(len(m[0]) for m in mc)
@@ -235,19 +286,52 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
         if col not in table:
             table[col] = np.nan
     table.attrs["doc"] = doc
-    table.attrs["per_log"] = _per_log_table(rat["loo"])
+    table.attrs["per_log"] = _per_log_table(stats.ratios(sel["loo"], keep_unpaired=True))
+    table.attrs["not_scored"] = _not_scored(sel, table)
+    table.attrs["incomplete"] = _incomplete(pl, hps)
     return table, metrics, doc
 
 
 CELL_COLS = ["setting", "arm", "sim_domain", "learner"]
-TABLE_COLS = ["setting", "arm", "sim_domain", "learner", "runs_finished", "runs_failed", "n_logs", "n_seeds",
-              "seeds_vary", "selected_loo", "auc_nrmse", "nrmse_final", "auc_ratio_loo", "auc_ratio_loo_ci_low",
-              "auc_ratio_loo_ci_high", "auc_ratio_boot_low", "auc_ratio_boot_high", "auc_ratio_sim",
-              "auc_ratio_oracle", "jumpstart", "asymptotic", "time_to_threshold_s", "time_base_s", "robot_time_saved",
-              "status"]
+TABLE_COLS = ["setting", "arm", "sim_domain", "learner", "runs_finished", "runs_failed", "runs_running", "n_logs",
+              "n_seeds", "seeds_vary", "selected_loo", "auc_nrmse", "nrmse_final", "auc_ratio_loo",
+              "auc_ratio_loo_ci_low", "auc_ratio_loo_ci_high", "auc_ratio_boot_low", "auc_ratio_boot_high",
+              "n_logs_loo", "auc_ratio_sim", "n_logs_sim", "auc_ratio_oracle", "n_logs_oracle", "jumpstart",
+              "asymptotic", "time_to_threshold_s", "time_base_s", "robot_time_saved", "saving_bound", "status"]
 RULE_TEXT = {"loo": "each arm's hyperparameters chosen on the other real logs (leave one log out): the headline",
              "sim": "chosen on simulated sessions (log_role=sim), before any real data",
              "oracle": "chosen on the scored log itself (optimistic)"}
+OUTCOME_TEXT = {
+    stats.SCORED: "scored at the selected values (every seed of that configuration FINISHED on the log)",
+    stats.FAILED: "not scored: a run of the selected configuration FAILED (or was KILLED) on the log, or no "
+                  "configuration completed on every log the rule chooses on because runs failed",
+    stats.RUNNING: "not scored yet: a run it needs is still RUNNING (not counted as a result)",
+    stats.MISSING: "not scored: never run (the cell has no run on the log, or the selected configuration was never "
+                   "run there)",
+    stats.LEAKY: "not scored: a leave-one-out calibrated cell without the nested selection runs for the log "
+                 f"({stats.NESTED_FIX})",
+    stats.NOT_APPLICABLE: "the rule cannot choose here (loo with a single real log; sim without simulated logs)"}
+
+
+def _status(c, sel_of: dict) -> str:
+    """The status column: failed / running runs, reruns that did not finish, then per rule the logs not scored."""
+    parts = []
+    if c.runs_failed:
+        parts.append(f"{int(c.runs_failed)} FAILED")
+    if c.runs_running:
+        parts.append(f"{int(c.runs_running)} RUNNING")
+    if c.reruns_not_finished:
+        parts.append(f"{int(c.reruns_not_finished)} of them reruns of a config that had FINISHED before")
+    leaky = False
+    for rule, s in sel_of.items():
+        bad = s[~s.status.isin([stats.SCORED, stats.NOT_APPLICABLE])]
+        if len(bad):
+            parts.append(f"{rule}: " + ", ".join(f"{st} on {', '.join(sorted(g.real_log))}"
+                                                 for st, g in bad.groupby("status")))
+            leaky |= bool((bad.status == stats.LEAKY).any())
+    if leaky:
+        parts.append(stats.NESTED_FIX)
+    return "; ".join(parts) or "ok"
 
 
 def _of(df: pd.DataFrame, cell) -> pd.DataFrame:
@@ -258,29 +342,36 @@ def _of(df: pd.DataFrame, cell) -> pd.DataFrame:
 
 
 def _per_log_doc(real_pl, hps, pl, cell) -> dict:
-    """Per real log: the AUC at each hyperparameter value, and the ratio to the baseline at the same values."""
-    base = pl[(pl.arm == BASELINE) & (pl.learner == "fixed") & (pl.setting == cell[0]) & (pl.log_role == "real")]
+    """Per log: the AUC at each hyperparameter value (its mean over the finished seeds), how many seeds finished,
+    failed and are running, and (``pl`` given) the ratio to the baseline at the same values when both are complete."""
+    base = None if pl is None else pl[(pl.arm == BASELINE) & (pl.learner == "fixed") & (pl.setting == cell[0])
+                                      & (pl.log_role == "real") & (pl.selection_for == "")]
     out = {}
     for log, g in real_pl.groupby("real_log"):
         items = []
         for _, r in g.iterrows():
-            b = base[(base.real_log == log)]
-            for h in hps:
-                b = b[np.isclose(b[h], r[h])]
-            ratio = float(r.auc / b.auc.iloc[0]) if len(b) and b.auc.iloc[0] > 0 else None
+            ratio = None
+            if base is not None:
+                b = base[(base.real_log == log)]
+                for h in hps:
+                    b = b[np.isclose(b[h], r[h])]
+                ratio = float(r.auc / b.auc.iloc[0]) if (len(b) and b.complete.iloc[0] and r.complete
+                                                         and b.auc.iloc[0] > 0) else None
             items.append({**{h: float(r[h]) for h in hps}, "auc": float(r.auc), "final": float(r.final),
-                          "n_seeds": int(r.n_seeds), "seeds_vary": bool(r.seeds_vary), "ratio": ratio})
+                          "n_seeds": int(r.n_seeds), "n_failed": int(r.n_failed), "n_running": int(r.n_running),
+                          "status": r.status, "seeds_vary": bool(r.seeds_vary), "ratio": ratio})
         out[log] = items
     return out
 
 
 def _transfer_metrics(r: pd.DataFrame, curves, dt, smooth_s: float = stats.SMOOTH_S) -> dict:
-    """Taylor & Stone's metrics per arm against the baseline, paired per log at the LOO-selected values."""
+    """Taylor & Stone's metrics per arm against the baseline, paired per log at the LOO-selected values; the time to
+    threshold with its censoring on both sides (``stats.robot_time_saved``)."""
     tm = {"jumpstart": stats.interval(r.jumpstart_gain), "asymptotic": stats.interval(r.asymptotic_gain),
           "total": stats.interval(r.auc), "transfer_ratio": stats.interval(r.auc_ratio)}
     if curves is None:
         return tm
-    t_arm, t_base, saved, censored = [], [], [], 0
+    t_arm, t_base, ok_arm, ok_base, logs = [], [], [], [], []
     for _, x in r.iterrows():
         a, b = curves.mean(x.run_ids), curves.mean(x.run_ids_base)
         step_s = dt.get(x.real_log, np.nan)
@@ -290,48 +381,99 @@ def _transfer_metrics(r: pd.DataFrame, curves, dt, smooth_s: float = stats.SMOOT
         threshold = stats.final_level(tb_s, b[1], smooth_s)
         ta, ok_a = stats.time_to_threshold(ta_s, a[1], threshold, smooth_s=smooth_s)
         tb, ok_b = stats.time_to_threshold(tb_s, b[1], threshold, smooth_s=smooth_s)
-        censored += int(not ok_a)
         t_arm.append(ta)
         t_base.append(tb)
-        saved.append(1.0 - ta / tb if tb > 0 else np.nan)
+        ok_arm.append(ok_a)
+        ok_base.append(ok_b)
+        logs.append(x.real_log)
     if t_arm:
         tm["time_to_threshold_s"] = stats.interval(t_arm)
         tm["time_to_threshold_base_s"] = stats.interval(t_base)
-        tm["robot_time_saved"] = {**stats.interval(saved), "censored": censored}
+        saved = stats.robot_time_saved(t_arm, ok_arm, t_base, ok_base)
+        saved["censored_logs"] = {lg: ("both" if not a and not b else "arm" if not a else "baseline")
+                                  for lg, a, b in zip(logs, ok_arm, ok_base) if not (a and b)}
+        tm["robot_time_saved"] = saved
     return tm
+
+
+BOUND_TEXT = {"exact": "",
+              "upper": "an upper bound: the arm's time is counted at the log's end where it never got there",
+              "lower": "a lower bound: the baseline's time is counted at the log's end where it never got there",
+              "undetermined": "the direction of the bound is undetermined: the arm never got there on some logs, the "
+                              "baseline on others"}
 
 
 def _sentence(row: dict, tm: dict, hps) -> str:
     t, tb, sv = tm["time_to_threshold_s"]["mean"], tm["time_to_threshold_base_s"]["mean"], tm["robot_time_saved"]
-    how = "less" if sv["mean"] >= 0 else "more"
     sel = "LOO-selected " + "/".join(h.split(".")[-1] for h in hps) if hps else "fixed hyperparameters"
-    cens = f"; {sv['censored']} log(s) never reached it, counted at the log's end" if sv["censored"] else ""
     name = row["arm"] if row["learner"] == "fixed" else f"{row['arm']} ({row['learner']})"
+    n_all = tm["time_to_threshold_s"]["n"]
+    logs = f"{n_all} log{'s' if n_all != 1 else ''}"
+    if sv["n"]:
+        how = "less" if sv["mean"] >= 0 else "more"
+        saving = f"{abs(sv['mean']):.0%} {how} robot time"
+        if sv["bound"] != "exact":
+            saving += f", {BOUND_TEXT[sv['bound']]}"
+    else:
+        saving = "no saving measurable"
+    cens = []
+    if sv["censored_arm"]:
+        cens.append(f"the arm never reached it on {sv['censored_arm']}")
+    if sv["censored_base"]:
+        cens.append(f"the baseline never reached it on {sv['censored_base']}")
+    if sv["censored_both"]:
+        cens.append(f"neither reached it on {sv['censored_both']} (left out of the saving, which is over "
+                    f"{sv['n']} log{'s' if sv['n'] != 1 else ''})")
+    cens = f"; censored: {', '.join(cens)}, counted at the log's end" if cens else ""
     return (f"{name} reaches the from-scratch final error after {t:.0f} s of robot data instead of {tb:.0f} s "
-            f"({abs(sv['mean']):.0%} {how} robot time), {sel}, {sv['n']} log{'s' if sv['n'] != 1 else ''}{cens}")
+            f"({saving}), {sel}, {logs}{cens}")
 
 
 def _sensitivity(real_pl: pd.DataFrame, hps) -> list:
-    """Per value of alpha (and of the other swept values): the AUC per log, its mean and t-interval over logs."""
+    """Per value of alpha (and of the other swept values): the AUC per log where the configuration is complete, its
+    mean and t-interval over those logs, ``n_logs``, ``n_incomplete`` (logs where a run of it failed or is running)
+    and ``complete`` (complete on every real log of the cell)."""
     out = []
     others = [h for h in hps if h != "learner.alpha"]
+    all_logs = set(real_pl.real_log)
     for key, g in real_pl.groupby(["learner.alpha"] + others):
         key = key if isinstance(key, tuple) else (key,)
-        iv = stats.interval(g.auc)
+        done = g[g.complete]
+        iv = stats.interval(done.auc)
         out.append({**dict(zip(["learner.alpha"] + others, map(float, key))), "auc": iv["mean"],
-                    "ci_low": iv["ci_low"], "ci_high": iv["ci_high"], "n_logs": iv["n"]})
+                    "ci_low": iv["ci_low"], "ci_high": iv["ci_high"], "n_logs": iv["n"],
+                    "n_incomplete": int((~g.complete).sum()),
+                    "complete": bool(set(done.real_log) >= all_logs and iv["n"] == len(all_logs))})
     return out
 
 
 def _per_log_table(r: pd.DataFrame) -> pd.DataFrame:
-    cols = CELL_COLS + ["real_log", "auc", "auc_base", "auc_ratio", "jumpstart_gain", "asymptotic_gain"]
+    cols = CELL_COLS + ["real_log", "status", "status_base", "auc", "auc_base", "auc_ratio", "jumpstart_gain",
+                        "asymptotic_gain"]
     return r[cols].reset_index(drop=True) if len(r) else pd.DataFrame(columns=cols)
+
+
+def _not_scored(sel: dict, table: pd.DataFrame) -> pd.DataFrame:
+    """Every (cell, rule, scored log) that is not scored (``rule not applicable`` left out), with why."""
+    keys = {tuple(r[CELL_COLS]): r.key for _, r in table.iterrows()}
+    rows = [{"cell": keys.get(tuple(r[CELL_COLS]), "/".join(map(str, r[CELL_COLS]))), "rule": rule,
+             "real_log": r.real_log, "status": r.status, "detail": r.detail}
+            for rule in stats.RULES for _, r in sel[rule].iterrows()
+            if r.status not in (stats.SCORED, stats.NOT_APPLICABLE)]
+    return pd.DataFrame(rows, columns=["cell", "rule", "real_log", "status", "detail"])
+
+
+def _incomplete(pl: pd.DataFrame, hps) -> pd.DataFrame:
+    """The (cell, hyperparameters, log) configurations with a failed or running run, and their counts."""
+    bad = pl[~pl.complete]
+    cols = CELL_COLS + list(hps) + ["log_role", "real_log", "selection_for", "n_seeds", "n_failed", "n_running"]
+    return bad[cols].rename(columns={"n_seeds": "n_finished"}).reset_index(drop=True)
 
 
 MD_COLS = ["arm", "sim_domain", "learner", "n_logs", "n_seeds", "selected_loo", "auc_nrmse", "nrmse_final",
            "auc_ratio_loo", "auc_ratio_loo_ci_low", "auc_ratio_loo_ci_high", "auc_ratio_boot_low", "auc_ratio_boot_high",
-           "auc_ratio_sim", "auc_ratio_oracle", "jumpstart", "asymptotic", "time_to_threshold_s", "robot_time_saved",
-           "status"]
+           "n_logs_loo", "auc_ratio_sim", "n_logs_sim", "auc_ratio_oracle", "n_logs_oracle", "jumpstart", "asymptotic",
+           "time_to_threshold_s", "robot_time_saved", "saving_bound", "status"]
 
 
 def _markdown(df: pd.DataFrame, cols=None) -> str:
@@ -395,11 +537,15 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
     files = [out_dir / "report.csv", out_dir / "report.md", out_dir / "report.json"]
     df.to_csv(files[0], index=False)
     swept = doc.get("swept", [])
-    lines = [f"# {title}\n",
-             "AUC ratio = AUC(arm) / AUC(none) of the NRMSE learning curve per real log (seeds averaged within a log), "
-             "then the mean and 95 % intervals over logs (t; bootstrap). Each arm is scored at hyperparameters chosen "
-             f"without looking at the scored log (swept: {', '.join(swept) or 'none'}): "
-             + "; ".join(f"**{k}**: {v}" for k, v in RULE_TEXT.items()) + ".\n", _markdown(df)]
+    lines = [f"# {title}\n"]
+    lines += [f"**Warning: {w}.**\n" for w in doc.get("warnings", [])]
+    lines += ["AUC ratio = AUC(arm) / AUC(none) of the NRMSE learning curve per real log (seeds averaged within a log), "
+              "then the mean and 95 % intervals over logs (t; bootstrap), over the logs where both the arm and the "
+              "baseline were scored (`n_logs_<rule>`; `n_logs`: the real logs the cell was run on). Each arm is scored "
+              f"at hyperparameters chosen without looking at the scored log (swept: {', '.join(swept) or 'none'}): "
+              + "; ".join(f"**{k}**: {v}" for k, v in RULE_TEXT.items()) + ". Each config counts once, by its latest "
+              "run; a configuration is complete on a log when all its seeds there FINISHED, and only complete ones "
+              "are chosen or scored.\n", _markdown(df)]
     sentences = [c["sentence"] for c in doc["cells"].values() if c.get("sentence")]
     if sentences:
         lines.append("\n" + "\n".join(f"- {s}." for s in sentences) + "\n")
@@ -407,15 +553,28 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
     if quiet:
         lines.append(f"\nSeeds vary nothing here: {', '.join(quiet)} (identical results across seeds: one unit per "
                      "log, not replicates).\n")
+    not_scored = df.attrs.get("not_scored")
+    if not_scored is not None and len(not_scored):
+        legend = "; ".join(f"**{k}**: {v}" for k, v in OUTCOME_TEXT.items()
+                           if k in set(not_scored.status))
+        lines.append("\nNot scored (each such log is left out of that arm's ratios; " + legend + "):\n\n"
+                     + _markdown(not_scored, list(not_scored.columns)))
+    incomplete = df.attrs.get("incomplete")
+    if incomplete is not None and len(incomplete):
+        lines.append("\nIncomplete configurations (a seed FAILED or is RUNNING: the configuration is not chosen by a "
+                     "rule that needs it there, and a log where it is the selected one is not scored):\n\n"
+                     + _markdown(incomplete, list(incomplete.columns)))
     best = _best_table(doc, swept)
     if best is not None:
-        lines.append("\nAt each arm's best value (the lowest mean AUC over the real logs; chosen on the scored logs, "
-                     "so optimistic):\n\n" + _markdown(best, list(best.columns)))
+        lines.append("\nAt each arm's best value (the lowest mean AUC over the real logs, among the values complete on "
+                     "every real log the cell was run on; chosen on the scored logs, so optimistic):\n\n"
+                     + _markdown(best, list(best.columns)))
     per_log = df.attrs.get("per_log")
     if per_log is not None and len(per_log):
         files.append(out_dir / "per_log.csv")
         per_log.to_csv(files[-1], index=False)
-        lines.append("\nPer real log, at the LOO-selected values (seeds averaged):\n\n" + _markdown(per_log, list(per_log.columns)))
+        lines.append("\nPer real log, at the LOO-selected values (seeds averaged; `status` / `status_base`: the arm's "
+                     "and the baseline's outcome there):\n\n" + _markdown(per_log, list(per_log.columns)))
     files[1].write_text("\n".join(lines))
     files[2].write_text(json.dumps(_jsonable({"target": title, **{k: v for k, v in doc.items() if k != "curves"}}),
                                    indent=1))
@@ -486,14 +645,24 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
 
 
 def _best_table(doc: dict, swept) -> pd.DataFrame | None:
+    """Per cell the value with the lowest mean AUC over the real logs, among the values complete on every one of the
+    cell's real logs (a value that failed on one log is not a candidate)."""
     if not swept:
         return None
     rows = []
     for key, pts in doc.get("sensitivity", {}).items():
-        if pts:
-            b = min(pts, key=lambda p: p["auc"] if p["auc"] is not None and np.isfinite(p["auc"]) else np.inf)
+        if not pts:
+            continue
+        full = [p for p in pts if p.get("complete", True) and p["auc"] is not None and np.isfinite(p["auc"])]
+        n_out = len(pts) - len(full)
+        if full:
+            b = min(full, key=lambda p: p["auc"])
             rows.append({"cell": key, **{h.split(".")[-1]: b.get(h) for h in swept}, "auc_nrmse": b["auc"],
-                         "ci_low": b["ci_low"], "ci_high": b["ci_high"], "n_logs": b["n_logs"]})
+                         "ci_low": b["ci_low"], "ci_high": b["ci_high"], "n_logs": b["n_logs"],
+                         "values_left_out": n_out})
+        else:
+            rows.append({"cell": key, **{h.split(".")[-1]: np.nan for h in swept}, "auc_nrmse": np.nan,
+                         "ci_low": np.nan, "ci_high": np.nan, "n_logs": 0, "values_left_out": n_out})
     return pd.DataFrame(rows) if rows else None
 
 
@@ -518,8 +687,8 @@ def report(target: str, tracking_uri: str = "sqlite:///runs/mlflow.db", out_root
 
 
 PRINT_COLS = ["arm", "sim_domain", "learner", "n_logs", "n_seeds", "selected_loo", "auc_nrmse", "auc_ratio_loo",
-              "auc_ratio_loo_ci_low", "auc_ratio_loo_ci_high", "auc_ratio_sim", "auc_ratio_oracle", "robot_time_saved",
-              "status"]
+              "auc_ratio_loo_ci_low", "auc_ratio_loo_ci_high", "n_logs_loo", "auc_ratio_sim", "n_logs_sim",
+              "auc_ratio_oracle", "n_logs_oracle", "robot_time_saved", "saving_bound", "status"]
 
 
 def main(argv=None) -> int:
