@@ -1,6 +1,7 @@
 """The comparison report on small MLflow stores made here, against hand computations written as plain loops."""
 import json
 import itertools
+import shutil
 
 import numpy as np
 import pytest
@@ -29,11 +30,27 @@ def _log_run(tr, arm, log, seed, alpha, auc, role="real", jump=None, curve=None,
             raise RuntimeError("boom")
 
 
+@pytest.fixture(scope="module")
+def template(tmp_path_factory):
+    """An empty MLflow store, created and migrated once (that takes seconds); each test copies it."""
+    d = tmp_path_factory.mktemp("template")
+    Tracker(f"sqlite:///{d}/m.db", "warm-up", str(d / "art"))
+    return d / "m.db"
+
+
 @pytest.fixture
-def store(tmp_path):
+def new_store(template, tmp_path):
+    def make(experiment="lb"):
+        shutil.copy(template, tmp_path / "m.db")
+        uri = f"sqlite:///{tmp_path}/m.db"
+        return uri, Tracker(uri, experiment, str(tmp_path / "art"))
+    return make
+
+
+@pytest.fixture
+def store(new_store):
     """2 arms x 3 alphas x 3 real logs x 5 seeds; the seeds vary nothing (as in lightbump_transfer's `none`)."""
-    uri = f"sqlite:///{tmp_path}/m.db"
-    tr = Tracker(uri, "lb", str(tmp_path / "art"))
+    uri, tr = new_store()
     rng = np.random.default_rng(0)
     auc = {(arm, a, log): rng.uniform(0.3, 1.0) for arm in ("none", "frozen") for a in ALPHAS for log in LOGS}
     for (arm, a, log), v in auc.items():
@@ -101,27 +118,45 @@ def test_loo_ratio_and_interval_are_over_logs_not_log_seed_pairs(store, tmp_path
 
 
 def test_sim_selection_and_failed_runs(store, tmp_path):
+    """A failed seed of the configuration LOO selects for frozen on L1: (frozen, L1) is failed, not scored on the
+    other four seeds, and that configuration is no candidate for L2 and L3 (it is incomplete on L1)."""
     uri, tr, auc = store
     sim_auc = {(arm, a, log): 0.5 + 0.1 * i for arm in ("none", "frozen")
                for i, (a, log) in enumerate(itertools.product(reversed(ALPHAS), ("S1", "S2")))}
     for (arm, a, log), v in sim_auc.items():
         _log_run(tr, arm, log, 0, a, v * (0.8 if arm == "frozen" else 1.0), role="sim")
+    a_bad = _loo_by_hand(auc, "frozen", "L1")
     with pytest.raises(RuntimeError):
-        _log_run(tr, "frozen", "L1", 9, 0.1, 0.5, status_fail=True)
+        _log_run(tr, "frozen", "L1", 9, a_bad, 0.5, status_fail=True)
     df, metrics, out = report("s1", uri, tmp_path / "reports", log_to_mlflow=False)
-    # sim rule: the alpha with the lowest mean over the simulated logs (here the largest alpha, by construction)
+    # sim rule: the alpha with the lowest mean over the simulated logs (here the largest alpha, by construction);
+    # frozen is scored at it on L1 unless it is a_bad there
     a_sim = 1.0
-    expect = np.mean([auc[("frozen", a_sim, log)] / auc[("none", a_sim, log)] for log in LOGS])
+    sim_logs = [log for log in LOGS if not (a_sim == a_bad and log == "L1")]
+    expect = np.mean([auc[("frozen", a_sim, log)] / auc[("none", a_sim, log)] for log in sim_logs])
     assert metrics["transfer/auc_ratio_sim/frozen"] == pytest.approx(expect)
+    # loo by hand: a_bad is no candidate wherever L1 is one of the other logs; L1 itself is failed
+    ratios = []
+    for log in ("L2", "L3"):
+        best, best_m = None, np.inf
+        for a in ALPHAS:
+            if a == a_bad:
+                continue
+            m = np.mean([auc[("frozen", a, o)] for o in LOGS if o != log])
+            if m < best_m:
+                best, best_m = a, m
+        ratios.append(auc[("frozen", best, log)] / auc[("none", _loo_by_hand(auc, "none", log), log)])
     row = df[df.arm == "frozen"].iloc[0]
-    assert row.runs_failed == 1 and row.status == "1 FAILED" and row.n_logs == 3  # sim logs are not scored
+    assert row.auc_ratio_loo == pytest.approx(np.mean(ratios)) and row.n_logs_loo == 2
+    assert row.runs_failed == 1 and row.status.startswith("1 FAILED; loo: failed on L1")
+    assert row.n_logs == 3  # sim logs are not scored
     doc = json.loads((out / "report.json").read_text())
     assert set(doc["cells"]["frozen"]["selected"]["sim"]) == set(LOGS)
+    assert doc["cells"]["frozen"]["log_status"]["loo"]["L1"]["status"] == "failed"
 
 
-def test_time_to_threshold_and_robot_time_saved(tmp_path):
-    uri = f"sqlite:///{tmp_path}/m.db"
-    tr = Tracker(uri, "lb", str(tmp_path / "art"))
+def test_time_to_threshold_and_robot_time_saved(new_store, tmp_path):
+    uri, tr = new_store()
     k = np.arange(40)
     base = 0.2 + 1.0 / (1 + 0.25 * k)
     fast = 0.2 + 1.0 / (1 + 1.0 * k)
@@ -151,9 +186,8 @@ def test_time_to_threshold_censored():
     assert (t, ok) == (1.0, True)
 
 
-def test_report_separates_sim_domains_of_a_gap_sweep(tmp_path):
-    uri = f"sqlite:///{tmp_path}/m.db"
-    tr = Tracker(uri, "gap", str(tmp_path / "art"))
+def test_report_separates_sim_domains_of_a_gap_sweep(new_store, tmp_path):
+    uri, tr = new_store("gap")
     for log in ("x", "y"):
         for arm, dom, auc in (("none", "nominal", 1.0), ("none", "reality", 1.0), ("frozen", "nominal", 0.9),
                               ("frozen", "reality", 0.6)):

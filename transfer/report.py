@@ -1,8 +1,9 @@
 """Comparison report of a transfer sweep: ``python -m transfer.report EXPERIMENT_OR_SWEEP``.
 
 Reads the ``stage=real`` runs of an MLflow experiment (or of one sweep, by its membership tag) as one pandas table
-(``mlflow.search_runs``), counts each config once (its latest FINISHED run) and compares every arm with learning from
-scratch under the protocol of ``transfer.stats``:
+(``mlflow.search_runs``), counts each config once (its latest run by start time, whatever its status or code
+version: a rerun that FAILED is a failure, one still RUNNING is running, not a result) and compares every arm with
+learning from scratch under the protocol of ``transfer.stats``:
 
 * the real log is the unit: runs are averaged over seeds within a (log, hyperparameters) cell, ratios are taken per
   log, intervals over logs (Student-t and bootstrap); seeds that change nothing are reported as such;
@@ -11,7 +12,12 @@ scratch under the protocol of ``transfer.stats``:
   simulated sessions (``sim``: runs with ``transfer.log_role=sim``), and the optimistic ``oracle``;
 * the transfer metrics of Taylor & Stone (2009): jumpstart, asymptotic, total (AUC), transfer ratio, time to
   threshold and the robot time saved; the adaptive step-size learner (``learner=autostep``) is a cell of its own;
-* failed runs are counted and shown, never silently averaged away.
+* failed runs are counted and shown, never silently averaged away: a configuration with a failed (or running) seed
+  on a log is incomplete there, is not chosen by a rule that needs it there, and a log where it is the selected one
+  is not scored for that arm (``failed``; ``running``; ``missing`` when never run; ``not selectable without
+  leakage`` for a leave-one-out calibrated cell without nested selection runs); ratios are over the logs where both
+  arms were scored, with that number of logs beside them;
+* counted runs from several code versions are said so (report.md, report.json and a warning on the console).
 
 Writes ``<out>/<name>/report.csv``, ``report.md``, ``report.json`` (keys below), ``per_log.csv``,
 ``learning_curves.png``, ``sensitivity.png`` (AUC against alpha, one line per arm, a band over logs) and
@@ -142,6 +148,9 @@ def cell_key(arm: str, learner: str, setting: str, domain: str, n_settings: int,
 
 
 def _hp_text(sel: pd.DataFrame, hps) -> str:
+    """The selected values of a cell over its logs (``alpha=0.1..0.3``); "–" where nothing was selected."""
+    if hps and not any(np.isfinite(x) for h in hps for x in sel[h]):
+        return "–"
     parts = []
     for h in hps:
         v = sorted(set(float(x) for x in sel[h] if np.isfinite(x)))
@@ -183,6 +192,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     pl = stats.per_log(df, hps)
     sel = {rule: stats.select(pl, hps, rule) for rule in stats.RULES}
     rat = {rule: stats.ratios(sel[rule]) for rule in stats.RULES}
+    unpaired_all = {rule: stats.ratios(sel[rule], keep_unpaired=True) for rule in stats.RULES}
     curves = Curves(client) if client is not None else None
     dt = df.groupby("real_log")["dt"].median().to_dict()
     state = df.status.map(stats.run_state)
@@ -242,7 +252,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
             if not len(r):
                 continue
             iv = stats.interval(r.auc_ratio)
-            unpaired = _of(stats.ratios(sel[rule], keep_unpaired=True), cell)
+            unpaired = _of(unpaired_all[rule], cell)
             unpaired = unpaired[unpaired.auc_ratio.isna()]
             entry["ratios"][rule] = {**iv, "per_log": dict(zip(r.real_log, r.auc_ratio.astype(float))),
                                      "not_paired": {u.real_log: {"status": u.status, "status_base": u.status_base}
@@ -286,7 +296,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
         if col not in table:
             table[col] = np.nan
     table.attrs["doc"] = doc
-    table.attrs["per_log"] = _per_log_table(stats.ratios(sel["loo"], keep_unpaired=True))
+    table.attrs["per_log"] = _per_log_table(unpaired_all["loo"])
     table.attrs["not_scored"] = _not_scored(sel, table)
     table.attrs["incomplete"] = _incomplete(pl, hps)
     return table, metrics, doc
@@ -471,7 +481,8 @@ def _incomplete(pl: pd.DataFrame, hps) -> pd.DataFrame:
 
 
 MD_COLS = ["arm", "sim_domain", "learner", "n_logs", "n_seeds", "selected_loo", "auc_nrmse", "nrmse_final",
-           "auc_ratio_loo", "auc_ratio_loo_ci_low", "auc_ratio_loo_ci_high", "auc_ratio_boot_low", "auc_ratio_boot_high",
+           "auc_ratio_loo", "auc_ratio_loo_ci_low", "auc_ratio_loo_ci_high", "auc_ratio_boot_low",
+           "auc_ratio_boot_high",
            "n_logs_loo", "auc_ratio_sim", "n_logs_sim", "auc_ratio_oracle", "n_logs_oracle", "jumpstart", "asymptotic",
            "time_to_threshold_s", "robot_time_saved", "saving_bound", "status"]
 
@@ -505,24 +516,40 @@ def _jsonable(x):
 
 
 REPORT_JSON_KEYS = """report.json: {"target", "swept": [hyperparameters], "rules": {rule: meaning},
-  "cells": {KEY: {"setting", "arm", "sim_domain", "learner", "n_logs", "n_seeds", "seeds_vary", "runs_finished",
-                  "runs_failed",
-                  "per_log": {LOG: [{"learner.alpha", "learner.lam", "auc", "final", "n_seeds", "seeds_vary",
-                                     "ratio" (to the baseline at the same values)}]},
+  "outcomes": {outcome: meaning}, "code_versions": {code_version: counted runs}, "warnings": [text],
+  "cells": {KEY: {"key", "setting", "arm", "sim_domain", "learner", "n_logs", "n_seeds", "seeds_vary", "runs_finished",
+                  "runs_failed", "runs_running", "status", "calibration_mode": [modes], "nested_selection",
+                  "per_log": {LOG: [{"learner.alpha", "learner.lam", "auc", "final", "n_seeds", "n_failed",
+                                     "n_running", "status" ("ok"|"failed"|"running"), "seeds_vary",
+                                     "ratio" (to the baseline at the same values, both complete; else null)}]},
+                  ["per_log_selection": {HELD_OUT_LOG: {LOG: [... as per_log]}},]
                   "selected": {"loo"|"sim"|"oracle": {LOG: {hyperparameter: value}}},
+                  "log_status": {"loo"|"sim"|"oracle": {LOG: {"status": outcome, "detail"}}},
+                  "runs_used": {"loo"|"sim"|"oracle": {LOG: {"scored": [run ids], "selection": [run ids]}}},
+                  "n_logs_scored": {"loo"|"sim"|"oracle": n},
                   "ratios": {"loo"|"sim"|"oracle": {"mean", "ci_low", "ci_high", "boot_low", "boot_high", "n",
-                                                    "per_log": {LOG: ratio}}},
+                                                    "per_log": {LOG: ratio},
+                                                    "not_paired": {LOG: {"status", "status_base"}}}},
                   "transfer_metrics": {"jumpstart", "asymptotic", "total", "transfer_ratio", "time_to_threshold_s",
                                        "time_to_threshold_base_s", "robot_time_saved": {"mean", "ci_low", "ci_high",
-                                       "boot_low", "boot_high", "n"[, "censored"]}},
+                                       "boot_low", "boot_high", "n", "censored", "censored_arm", "censored_base",
+                                       "censored_both", "bound", "censored_logs": {LOG: "arm"|"baseline"|"both"}}},
                   "sentence"}},
-  "sensitivity": {KEY: [{"learner.alpha", ..., "auc", "ci_low", "ci_high", "n_logs"}]}}
+  "sensitivity": {KEY: [{"learner.alpha", ..., "auc", "ci_low", "ci_high", "n_logs", "n_incomplete",
+                         "complete"}]}}
 KEY: the arm (<arm>_<learner> for an adaptive step size; <setting>/ before it when several settings; /<sim domain>
-after it in a sim-real gap sweep).  jumpstart / asymptotic: NRMSE(baseline) - NRMSE(arm) over the first
-transfer.jumpstart_s / the second half (> 0: the arm is better); total: the arm's AUC; transfer_ratio: AUC ratio;
-time_to_threshold_s: seconds of real data until the arm's NRMSE curve, smoothed over --smooth-s seconds, stays
-within 10 % of the baseline's final NRMSE (its mean over the last --smooth-s seconds; a curve that never gets there
-counts as the log's length); robot_time_saved = 1 - t_arm / t_baseline."""
+after it in a sim-real gap sweep).  outcome (per cell, scored log and rule): scored | failed | running | missing |
+not selectable without leakage | rule not applicable; only "scored" logs give numbers, and a ratio is over the logs
+where the arm and the baseline were both scored (its "n").  selected: the values the rule chose, also where they were
+then not scored (see log_status).  runs_used: "scored", every counted run of the selected configuration on the log;
+"selection", every run the rule looked at to choose.  jumpstart / asymptotic: NRMSE(baseline) - NRMSE(arm) over the
+first transfer.jumpstart_s / the second half (> 0: the arm is better); total: the arm's AUC; transfer_ratio: AUC
+ratio; time_to_threshold_s: seconds of real data until the arm's NRMSE curve, smoothed over --smooth-s seconds, stays
+within 10 % of the baseline's final NRMSE (its mean over the last --smooth-s seconds or last 10 % of the windows,
+whichever is more); a curve that never gets there is censored and counts as the log's length; robot_time_saved =
+1 - t_arm / t_baseline, its mean over the logs where at least one of the two got there (censored_both: the logs
+left out), with "bound": exact (nothing censored), upper (only arms censored), lower (only baselines censored) or
+undetermined (both kinds)."""
 
 
 def write_report(df, doc, out_dir: Path, title: str) -> list:
@@ -539,8 +566,8 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
     swept = doc.get("swept", [])
     lines = [f"# {title}\n"]
     lines += [f"**Warning: {w}.**\n" for w in doc.get("warnings", [])]
-    lines += ["AUC ratio = AUC(arm) / AUC(none) of the NRMSE learning curve per real log (seeds averaged within a log), "
-              "then the mean and 95 % intervals over logs (t; bootstrap), over the logs where both the arm and the "
+    lines += ["AUC ratio = AUC(arm) / AUC(none) of the NRMSE learning curve per real log (seeds averaged within a "
+              "log), then the mean and 95 % intervals over logs (t; bootstrap), over the logs where both the arm and the "
               "baseline were scored (`n_logs_<rule>`; `n_logs`: the real logs the cell was run on). Each arm is scored "
               f"at hyperparameters chosen without looking at the scored log (swept: {', '.join(swept) or 'none'}): "
               + "; ".join(f"**{k}**: {v}" for k, v in RULE_TEXT.items()) + ". Each config counts once, by its latest "

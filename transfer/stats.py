@@ -245,8 +245,9 @@ def _select_one(cell, g: pd.DataFrame, log: str, hps, rule: str) -> dict:
             lacking = [b for b in logs if b not in set(pool.real_log)]
             if lacking:
                 return _outcome(cell, log, rule, hps, LEAKY,
-                                f"the simulator calibration is leave-one-out (it read {log} on the other logs) and "
-                                f"there are no nested selection runs for {log} on {', '.join(lacking)}: {NESTED_FIX}")
+                                f"leave-one-out calibrated: its ordinary runs on the other logs were calibrated on "
+                                f"pools that include {log}, and there are no nested selection runs for {log} on "
+                                f"{', '.join(lacking)}: {NESTED_FIX}")
         else:
             pool = score[score.real_log.isin(logs)]
     else:  # sim
