@@ -165,40 +165,58 @@ def test_the_seed_varies_the_advisers_session_as_configured(compose):
 
 
 @pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
-def test_nested_loo_job_makes_selection_runs_that_never_read_the_log_they_serve(compose, tmp_path, monkeypatch):
-    """transfer.calibration.nested=true: a job scored on log B also runs, for every other log A of the pool, a
-    selection run whose simulator was calibrated without A and B; every run's tags say what its calibration read,
-    and that is what it read."""
+def test_nested_loo_sweep_never_lets_a_log_into_its_own_score(compose, tmp_path, monkeypatch):
+    """transfer.calibration.mode=loo with nested=true, a sweep over three real logs and two step sizes, then the report.
+    Every calibration's reads are recorded as they happen (``read_logs``); for every scored log A, every run the report
+    used to score A -- its scoring runs and the runs it chose A's step size on -- trained its advisers in a simulator
+    whose calibration never read A."""
     from mlflow.tracking import MlflowClient
 
     import sim.calibrate as cal
+    from transfer.report import report
 
     logs = sorted(CLEMSON.glob("*.txt"))[:3]
-    read = []
+    names = [p.name for p in logs]
+    read = []  # every calibration's logs, in call order
     real_read_logs = cal.read_logs
     monkeypatch.setattr(cal, "read_logs", lambda paths, **kw: (read.append(sorted(Path(p).name for p in paths)),
                                                                  real_read_logs(paths, **kw))[1])
     pool = "[" + ",".join(str(p) for p in logs) + "]"
-    cfg = compose("experiment=lightbump_transfer", "adviser=frozen", f"real.path={logs[0]}",
-                  "transfer.calibration.mode=loo", "transfer.calibration.nested=true", f"transfer.calibration.logs={pool}",
-                  "transfer.calibration.budget=2", "transfer.calibration.max_s=4", "transfer.real_max_s=10",
-                  "adviser.register=false", "plot.enabled=false",
-                  *_small(tmp_path, "transfer.sim_duration_s=4", "transfer.sweep=nested"))
-    run(cfg, tmp_path / "out")
+    common = ["experiment=lightbump_transfer", "transfer.calibration.mode=loo", "transfer.calibration.nested=true",
+              f"transfer.calibration.logs={pool}", "transfer.calibration.budget=2", "transfer.calibration.max_s=4",
+              "transfer.real_max_s=8", "adviser.register=false", "plot.enabled=false",
+              *_small(tmp_path, "transfer.sim_duration_s=4", "transfer.sweep=nested")]
+    for arm in ("none", "frozen"):
+        for log in logs:
+            for alpha in (0.1, 1.0):
+                run(compose(*common, f"adviser={arm}", f"real.path={log}", f"learner.alpha={alpha}"), tmp_path / "o")
+    # the calibrations: each pool once (cached across step sizes), never one holding all three logs
+    assert sorted(read) == sorted([sorted(set(names) - {n}) for n in names] + [[n] for n in names])
     c = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
-    runs = c.search_runs([e.experiment_id for e in c.search_experiments()], "tags.stage = 'real'")
-    by_for = {r.data.tags["selection_for"]: r for r in runs}
-    names = [p.name for p in logs]
-    assert sorted(by_for) == ["", names[1], names[2]]  # the scoring run and one selection run per other log
-    for served, r in by_for.items():
+    runs = {r.info.run_id: r for r in c.search_runs([e.experiment_id for e in c.search_experiments()],
+                                                     "tags.stage = 'real'")}
+    assert len(runs) == 3 * 2 * 3 + 3 * 2  # frozen: a scoring run and two selection runs per job; none: one
+    key_reads = {}  # calibration key -> what that calibration read (the tag must say the truth)
+    for r in runs.values():
         t = r.data.tags
-        assert t["real_log"] == names[0] and t["calibration_mode"] == "loo"
-        excluded = {names[0], served} - {""}
-        assert t["calibration_logs"].split(",") == sorted(set(names) - excluded)
-        assert not excluded & set(t["calibration_logs"].split(","))
-    # what the calibrations really read: the three pools, none holding the log a run serves or is scored on
-    assert sorted(read) == sorted([sorted(names[1:]), [names[2]], [names[1]]])
-    assert len({r.data.tags["config_hash"] for r in runs}) == 3  # each its own config for the report and resume
-    # resume: the job again reuses every run (its scoring run FINISHED last)
-    run(cfg, tmp_path / "out2")
-    assert len(c.search_runs([e.experiment_id for e in c.search_experiments()], "tags.stage = 'real'")) == 3
+        if t["arm"] == "frozen":
+            served = {t["real_log"], t["selection_for"]} - {""}
+            assert t["calibration_logs"].split(",") == sorted(set(names) - served)
+            key_reads.setdefault(t["calibration_key"], t["calibration_logs"].split(","))
+        else:
+            assert t["calibration_logs"] == "" and t["selection_for"] == ""
+    assert sorted(key_reads.values()) == sorted(read)
+    _, _, out = report("nested", f"sqlite:///{tmp_path}/mlflow.db", tmp_path / "reports", log_to_mlflow=False)
+    doc = json.loads((out / "report.json").read_text())
+    frozen = next(cell for cell in doc["cells"].values() if cell["arm"] == "frozen")
+    used = frozen["runs_used"]["loo"]
+    assert sorted(used) == names  # every log scored
+    for a, ids in used.items():
+        assert ids["scored"] and ids["selection"]
+        for rid in ids["scored"] + ids["selection"]:
+            t = runs[rid].data.tags
+            assert a not in key_reads[t["calibration_key"]], (a, t["real_log"], t["selection_for"])
+        assert {runs[rid].data.tags["selection_for"] for rid in ids["selection"]} == {a}
+    # resume: the same job again makes no new run (its scoring run finished last)
+    run(compose(*common, "adviser=frozen", f"real.path={logs[0]}", "learner.alpha=0.1"), tmp_path / "o2")
+    assert len(c.search_runs([e.experiment_id for e in c.search_experiments()], "tags.stage = 'real'")) == len(runs)

@@ -125,8 +125,11 @@ def per_log(runs: pd.DataFrame, hps: Sequence[str]) -> pd.DataFrame:
     ``status`` (``ok`` | ``failed`` | ``running``), ``seeds_vary``, ``run_ids`` (finished), ``all_run_ids``,
     ``reads`` ({run id: the logs its calibration read, None if unknown} for runs not calibrated on ``all``) and
     ``nested_needed`` (a ``loo``-calibrated run that may have read real logs)."""
-    runs = _with_tags(runs)
     keys = CELL + list(hps) + ["log_role", "real_log", "selection_for"]
+    used = keys + list(SCORES) + ["status", "seed", "run_id", "calibration_mode", "calibration_logs"]
+    # only the columns it reads: a runs table carries every param and metric (hundreds of columns), which made each
+    # group and each itertuples row hundreds of fields wide (35 s for 24 runs)
+    runs = _with_tags(runs[[c for c in dict.fromkeys(used) if c in runs]])
     rows = []
     for key, g in runs.groupby(keys, dropna=False):
         row = dict(zip(keys, key))
