@@ -277,13 +277,18 @@ class SpinConstantConfig:
 
 @dataclass
 class WanderConfig:
+    """A stochastic closed-loop behaviour with known action probabilities (see :class:`sim.behaviour.Wander`).
+    Probabilities are per packet (``physics.stream_period_s``, 15 ms)."""
+
     name: str = "wander"
     duration_s: float = 600.0
-    forward_mm_s: float = 200.0
-    backup_mm_s: float = -100.0
-    backup_s: float = 0.6
-    turn_mm_s: float = 150.0
-    turn_s: List[float] = field(default_factory=lambda: [0.6, 2.0])
+    forward_mm_s: float = 200.0  # wheel speed of `forward`
+    backup_mm_s: float = -100.0  # wheel speed of `backward` (< 0)
+    backup_s: float = 0.6  # a bump (or a cliff bit) forces this long a back-off (mu = 1)
+    turn_mm_s: float = 150.0  # wheel speed of `turn_left` / `turn_right` (in place)
+    p_turn: float = 0.005  # driving forward: start a turn (left or right, p_turn / 2 each); mean run 3 s
+    p_end_turn: float = 0.015  # turning: go forward again (geometric turn lengths); mean turn 1 s
+    turn_away_s: float = 0.6  # after a back-off: turn away from the hit side at least this long (mu = 1)
     react_to_cliff: bool = True
 
 

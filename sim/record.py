@@ -1,6 +1,7 @@
 """Record a simulated session as a robot log (Parquet, the table of :mod:`transfer.logs.schema`).
 
     python -m sim.record robot=create1 arena=tape_floor behaviour=spin_random_speed duration_s=1200 seed=0 out=PATH
+    python -m sim.record arena=box_room behaviour=wander duration_s=60 out=PATH    # logs action and mu too
 
 A Hydra app on ``conf/record.yaml``; the work is done by :func:`record` (config -> table) and :func:`write_log`
 (table -> file with the simulator config, seed and git commit in its metadata), which tests call in-process.
@@ -19,6 +20,7 @@ from omegaconf import DictConfig
 from transfer.logs.schema import conform, write_parquet
 from transfer.provenance import git_commit
 
+from .behaviour import action_metadata
 from .cli import rewrite_argv
 from .config import SimConfig, load
 from .simulation import Simulation
@@ -53,6 +55,7 @@ def metadata(sim_cfg: SimConfig, source_file: str = "", notes: str = "") -> dict
         "domain": sim_cfg.domain.name,
         "arena": sim_cfg.arena.name,
         "behaviour": sim_cfg.behaviour.name,
+        **action_metadata(sim_cfg.behaviour),  # a behaviour that logs actions: their names by code, wheel commands
     }
 
 

@@ -4,7 +4,8 @@ The hot loop does per packet: maybe a motor command (only when the command chang
 settles), one ``stepSimulation`` (which runs ``stream_period_s / step_s`` physics sub-steps inside PyBullet), the
 base pose, one ``rayTestBatch`` with every ray of every sensor, the wheel joint states and the body's contacts.
 Nothing else: the sensor models, odometry and the table are computed afterwards, block by block, with numpy.
-A closed-loop behaviour (``wander``) needs the sensors at once, so it runs in blocks of one packet (slower).
+A closed-loop behaviour (``wander``) needs the sensors at once, so it runs in blocks of one packet (slower); it
+draws a discrete action per packet, logged with its probability (columns ``action``, ``mu``).
 
 Randomness: one :class:`numpy.random.SeedSequence` from ``seed`` is split into independent streams for domain
 randomisation, the behaviour, sensor noise and the stream (jitter, drops); the arena layout has its own seed.
@@ -20,6 +21,8 @@ import numpy as np
 import pandas as pd
 import pybullet as p
 from tqdm.auto import tqdm
+
+from transfer.policies import check_actions, check_mu
 
 from . import arena as arena_mod
 from .behaviour import make_behaviour
@@ -130,15 +133,19 @@ class Simulation:
                 right = True
         return left, right
 
-    def _commands(self, k0: int, k1: int, cmds: np.ndarray | None, obs: dict | None) -> tuple[np.ndarray, dict]:
-        """Requested wheel velocities of packets k0..k1-1 and the packets where the motor target changes."""
+    def _commands(self, k0: int, k1: int, cmds: np.ndarray | None, obs: dict | None) -> tuple[np.ndarray, dict, dict]:
+        """Requested wheel velocities of packets k0..k1-1, the packets where the motor target changes and, closed
+        loop, the actions drawn and their probabilities (``{"action": ..., "mu": ...}``; {} open loop)."""
         if cmds is not None:  # open loop: the motors change only where the schedule does
             requested = cmds[k0:k1]
             changes = {k: cmds[k] for k in self._changes[(self._changes >= k0) & (self._changes < k1)]}
-        else:
-            requested = np.asarray([self.behaviour.command(k, obs) for k in range(k0, k1)], dtype=np.float64)
-            changes = {k: requested[k - k0] for k in range(k0, k1) if (requested[k - k0] != self._target).any()}
-        return requested, changes
+            return requested, changes, {}
+        drawn = [self.behaviour.act(k, obs) for k in range(k0, k1)]
+        action = np.fromiter((a for a, _ in drawn), dtype=np.int64, count=len(drawn))
+        mu = np.fromiter((m for _, m in drawn), dtype=np.float64, count=len(drawn))
+        requested = self.behaviour.commands[action]
+        changes = {k: requested[k - k0] for k in range(k0, k1) if (requested[k - k0] != self._target).any()}
+        return requested, changes, {"action": action, "mu": mu}
 
     def _run_block(self, k0: int, k1: int, cmds: np.ndarray | None, obs: dict | None):
         """Step packets k0..k1-1; return the raw samples as arrays.
@@ -159,7 +166,7 @@ class Simulation:
         n = k1 - k0
         poses, uids, fracs, joints = [], [], [], []  # per packet: 3 + 4, n_rays, n_rays and 4 numbers
         bumps = np.zeros((n, 2), dtype=bool)
-        requested, changes = self._commands(k0, k1, cmds, obs)
+        requested, changes, decisions = self._commands(k0, k1, cmds, obs)
         gui = self.cfg.gui
         for i, k in enumerate(range(k0, k1)):
             if k in changes:
@@ -186,7 +193,7 @@ class Simulation:
         j = self._array(joints, np.float64, (n, 4))
         return {"pos": pose[:, :3].copy(), "quat": pose[:, 3:].copy(),
                 "uid": self._array(uids, np.int64, (n, n_rays)), "frac": self._array(fracs, np.float64, (n, n_rays)),
-                "q": j[:, :2], "qd": j[:, 2:], "bumps": bumps, "requested": requested}
+                "q": j[:, :2], "qd": j[:, 2:], "bumps": bumps, "requested": requested, **decisions}
 
     @staticmethod
     def _array(flat: list, dtype, shape: tuple[int, int]) -> np.ndarray:
@@ -223,6 +230,9 @@ class Simulation:
                 cols[f"light_bump_{name}_signal"] = sig["light_bump"][:, i]
         cols["left_wheel_speed"] = odo["wheel_speed"][:, 0]
         cols["right_wheel_speed"] = odo["wheel_speed"][:, 1]
+        if "action" in raw:  # what the actor chose for each packet, and the probability it drew it with
+            cols["action"] = raw["action"]
+            cols["mu"] = raw["mu"]
         if self.cfg.ground_truth:  # extra columns: the true pose of the robot frame
             m = quat_to_matrix(raw["quat"])
             origin = raw["pos"] - m @ self.robot.com_offset
@@ -263,16 +273,25 @@ class Simulation:
         self._packets += n
         return self._stream(pd.DataFrame(table))
 
-    def step(self, left_mm_s: float, right_mm_s: float) -> dict:
+    def step(self, left_mm_s: float, right_mm_s: float, action: int | None = None, mu: float | None = None) -> dict:
         """Advance one stream period with the requested wheel velocities (left, right; mm/s) and return that packet's
-        log row (column -> scalar, OI units), for a robot driven command by command (``sim.serve``).
+        log row (column -> scalar, OI units), for a robot driven command by command (``sim.serve``, a live loop).
+
+        ``action`` and ``mu`` (both or neither): the discrete action the command stands for and the probability
+        it was drawn with, logged in the row (a loop driving a closed-loop behaviour from outside:
+        ``a, mu = sim.behaviour.act(k, row); row = sim.step(*sim.behaviour.wheels(a), action=a, mu=mu)``).
 
         The same hot loop and sensor models as :meth:`run`, one packet per block; the host-side stream effects of
         ``domain.stream`` (jitter, drops) are not applied: they belong to the serial link, not the robot."""
+        if (action is None) != (mu is None):
+            raise ValueError(f"step: give both action and mu, or neither (got action={action!r}, mu={mu!r})")
         k = self._packets
         cmd = np.asarray([left_mm_s, right_mm_s], dtype=np.float64)
         self._changes = np.asarray([k] if (cmd != self._target).any() else [], dtype=np.int64)
         raw = self._run_block(k, k + 1, np.broadcast_to(cmd, (k + 1, 2)), None)
+        if action is not None:
+            raw["action"] = check_actions([action], "step: action")
+            raw["mu"] = check_mu([mu], "step: mu")
         cols = self._table_block(raw, k)
         self._packets += 1
         return {key: v[0].item() for key, v in cols.items()}

@@ -27,8 +27,8 @@ def random_table(robot: str, n: int = 400, seed: int = 0, derived: bool = True) 
             cols[name] = rng.random(n) < 0.3
         elif name.endswith("encoder_counts"):
             cols[name] = 32000 + np.cumsum(rng.integers(-40, 120, n))
-        elif f.derived:
-            cols[name] = rng.uniform(-450.0, 450.0, n)
+        elif f.derived and not f.is_integer:  # wheel speeds within the OI limit; mu in 0..1
+            cols[name] = rng.uniform(max(f.low, -450.0), min(f.high, 450.0), n)
         else:
             cols[name] = rng.integers(int(f.low), int(f.high) + 1, n)
     return conform(pd.DataFrame(cols), robot=robot)

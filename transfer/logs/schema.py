@@ -21,6 +21,10 @@ Facts used here (iRobot Create Open Interface manual; Create 2 / Roomba 600 OI m
   (bits 0..5 = left, front-left, center-left, center-right, front-right, right),
   46-51 light-bump signals (0-4095) in the same order.
 
+Two optional columns no packet carries describe what the robot was told to do, for off-policy
+learning: ``action`` (a code into :data:`transfer.policies.ACTIONS`) and ``mu``, the probability
+with which it was drawn.  A log without them is as valid as before.
+
 Which columns a log must have depends on the robot *and* on what the consumer asks for (a real
 Roomba CSV may carry the light bumps but no cliff signals): see :func:`required_columns`.
 
@@ -41,6 +45,8 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from transfer.policies import ACTIONS
 
 __all__ = [
     "ROBOTS",
@@ -87,7 +93,8 @@ class Field:
     ``low``/``high`` are the inclusive valid range (``None`` = unbounded).  ``packet`` is the
     Open Interface sensor packet id the value comes from, ``bit`` the bit inside that packet's
     byte for bit fields.  ``derived`` marks optional columns that no packet carries directly
-    (actual wheel speeds, computed from encoder counts or written by the simulator).
+    (actual wheel speeds, computed from encoder counts or written by the simulator; the ``action``
+    taken and its probability ``mu``, written by the behaviour that chose it).
     """
 
     name: str
@@ -194,6 +201,15 @@ _FIELD_LIST: list[Field] = [
     _f("right_wheel_speed", "float64", "mm/s", (-1000.0, 1000.0), None, _BOTH,
        "actual right wheel speed (simulator, or derived from encoder counts); the OI limit is 500 mm/s, "
        "the range allows measurement noise and slip", derived=True),
+    # optional decision columns: written by a behaviour that acts with discrete actions (sim.behaviour.Wander) or by
+    # whoever took over from it (a reflex); what an off-policy learner needs for rho = pi(A_t|S_t) / mu(A_t|S_t)
+    _f("action", "uint8", "", (0, len(ACTIONS) - 1), None, _BOTH,
+       "discrete action commanded for this packet, chosen from the previous packet's observations: a code into "
+       f"transfer.policies.ACTIONS ({', '.join(f'{i} {a}' for i, a in enumerate(ACTIONS))}; the log metadata "
+       "'actions' names them)", derived=True),
+    _f("mu", "float64", "", (0.0, 1.0), None, _BOTH,
+       "probability mu(A_t|S_t) with which the actor (the behaviour, or a reflex that took over) drew this packet's "
+       "action; 1 for a forced action", derived=True),
 ]
 
 #: name -> Field, in canonical column order.
