@@ -88,7 +88,7 @@ def check_actions(action, where: str = "action") -> np.ndarray:
         bad |= ~np.isfinite(a) | (a != np.round(a))
     if np.any(bad):
         i = int(np.flatnonzero(np.atleast_1d(bad))[0])
-        raise PolicyError(f"{where}: row {i}: {np.atleast_1d(a)[i]!r} is not an action code "
+        raise PolicyError(f"{where}: row {i}: {np.atleast_1d(a)[i].item()!r} is not an action code "
                           f"(0..{len(ACTIONS) - 1}: {', '.join(ACTIONS)}); {int(np.sum(bad))} bad row(s)")
     return a.astype(np.int64)
 
@@ -100,7 +100,7 @@ def check_mu(mu, where: str = "mu") -> np.ndarray:
     if np.any(bad):
         i = int(np.flatnonzero(np.atleast_1d(bad))[0])
         raise PolicyError(f"{where}: row {i}: expected the probability of the action taken, in (0, 1], got "
-                          f"{np.atleast_1d(m)[i]!r}; {int(np.sum(bad))} bad row(s)")
+                          f"{np.atleast_1d(m)[i].item()!r}; {int(np.sum(bad))} bad row(s)")
     return m
 
 
