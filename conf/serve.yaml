@@ -20,6 +20,8 @@ faults:                   # misbehave on purpose, to test a controller (counted 
   garbage_frames: 0
   garbage_bytes: 7
   hangup_after_frames: null   # then close the port and exit
+  bump_after_frames: null     # then, for bump_frames frames, the left bumper pressed (packet 7 bit 1)
+  bump_frames: 1
 
 sim:
   seed: ${seed}

@@ -25,7 +25,8 @@ What it does (facts: shared/reference/create-robot-facts.md, Create 2 OI manual)
   received as a JSON line (opcode, name, data, packet index), for tests of a controller.
 
 Deterministic by seed: the same command bytes at the same packet indices give the same frames.  ``faults.*``
-make the robot misbehave on purpose (go silent, send garbage and bad checksums, hang up the port) to test clients.
+make the robot misbehave on purpose (go silent, send garbage and bad checksums, hang up the port, press the bumper) to
+test clients.
 """
 from __future__ import annotations
 
@@ -70,6 +71,8 @@ class FaultConfig:
     garbage_frames: int = 0  # ... every other frame with a broken checksum, the others after random bytes
     garbage_bytes: int = 7  # random bytes before each frame of the garbage spell
     hangup_after_frames: Optional[int] = None  # then close the pty (the port disappears) and exit
+    bump_after_frames: Optional[int] = None  # then, for `bump_frames` frames, the left bumper pressed (packet 7 bit 1)
+    bump_frames: int = 1
 
 
 class VirtualCreate:
@@ -94,7 +97,8 @@ class VirtualCreate:
         self._odo = {"distance": 0, "angle": 0}  # since the last report (packets 19/20)
         self.counts = {"frames_sent": 0, "bytes_sent": 0, "frames_dropped_port_full": 0, "frames_corrupted": 0,
                        "garbage_bytes_sent": 0, "commands": 0, "ignored_bytes": 0, "ignored_in_mode": 0,
-                       "refused": 0, "safety_stops": 0, "answers": 0}
+                       "refused": 0, "safety_stops": 0, "answers": 0, "bump_frames_sent": 0}
+        self.bump_packets: list[int] = []  # the packet index of each frame with the fault's bump
         self.by_name: dict[str, int] = {}
         self.command_log: list[dict] = []
         self._corrupt_next = False
@@ -207,8 +211,8 @@ class VirtualCreate:
             self.mode = 1
             self.counts["safety_stops"] += 1
 
-    def _report(self, ids, encode) -> bytes:
-        row = dict(self.row, distance=self._odo["distance"], angle=self._odo["angle"])
+    def _report(self, ids, encode, **override) -> bytes:
+        row = dict(self.row, distance=self._odo["distance"], angle=self._odo["angle"], **override)
         self._odo = {"distance": 0, "angle": 0}
         return encode(ids, row)
 
@@ -217,8 +221,14 @@ class VirtualCreate:
         garbage spell (faults) ``("corrupt", frame with a broken checksum)`` / ``("garbage", junk + frame)``."""
         if not self.streaming or self.silent:
             return None
-        data = self._report(self.stream_ids, oi_packets.frame)
         f = self.faults
+        n = self.counts["frames_sent"]
+        if f.bump_after_frames is not None and f.bump_after_frames <= n < f.bump_after_frames + f.bump_frames:
+            data = self._report(self.stream_ids, oi_packets.frame, bump_left=True)
+            self.counts["bump_frames_sent"] += 1
+            self.bump_packets.append(self.packets)
+            return "frame", data
+        data = self._report(self.stream_ids, oi_packets.frame)
         sent = self.counts["frames_sent"] + self.counts["frames_corrupted"]
         if f.garbage_after_frames is not None and f.garbage_after_frames <= sent < f.garbage_after_frames + f.garbage_frames:
             self._corrupt_next = not self._corrupt_next
@@ -382,6 +392,7 @@ class PtyServer:
 
 def summary(robot: VirtualCreate, reason: str, seconds: float) -> dict:
     return {"reason": reason, "seconds": round(seconds, 3), "packets": robot.packets, **robot.counts,
+            "bump_packets": robot.bump_packets,
             "commands_by_name": dict(sorted(robot.by_name.items())), "mode": oc.MODES[robot.mode]}
 
 

@@ -1,4 +1,4 @@
-"""Helpers of the live tests: a real ``python -m sim.serve`` process, polling."""
+"""Helpers of the live tests: a real ``python -m sim.serve`` process, polling, the offline replay of a capture."""
 from __future__ import annotations
 
 import json
@@ -7,6 +7,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -54,3 +56,32 @@ def wait_for(predicate, timeout: float, what: str):
             return
         time.sleep(0.05)
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def run_status(end) -> str:
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(end.summary["tracking_uri"]).get_run(end.summary["mlflow_run_id"]).info.status
+
+
+def replay(cfg, capture: Path) -> tuple[list, np.ndarray]:
+    """The offline real stage's learning on the capture (what `transfer.app real=oi_stream real.path=...` runs)."""
+    from omegaconf import OmegaConf
+
+    from transfer.experiments.transfer import get_advisers, question_table, real_topology
+    from transfer.experiments.common import tracker_for
+    from transfer.logs import load_log
+
+    mapping = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "real" / "oi_stream.yaml"))
+    log_table, _ = load_log(capture, mapping=mapping)
+    table, ranges = question_table(log_table, cfg.transfer.questions, cfg.transfer.features, str(capture))
+    advisers = get_advisers(cfg, tracker_for(cfg))
+    topo, hordes, _ = real_topology(cfg, table, ranges, advisers)
+    return topo.names, topo.run(table, hordes=hordes).predictions
+
+
+def commands_tail(vc, n=2):
+    return [(c["name"], c["data"]) for c in vc.commands()[-n:]]
+
+
+STOP_TAIL = [("drive_direct", [0, 0, 0, 0]), ("stop", [])]

@@ -18,38 +18,11 @@ import pandas as pd
 import pytest
 from mlflow.tracking import MlflowClient
 
-from live_helpers import ROOT, wait_for
+from live_helpers import ROOT, STOP_TAIL, commands_tail, replay, run_status, wait_for
 from transfer.live.session import predictions_path, run_session
 from transfer.logs.oi import scan_frames
 
 LIGHT_BUMPS = [46, 47, 48, 49, 50, 51]
-
-
-def _status(end) -> str:
-    return MlflowClient(end.summary["tracking_uri"]).get_run(end.summary["mlflow_run_id"]).info.status
-
-
-def _replay(cfg, capture: Path) -> tuple[list, np.ndarray]:
-    """The offline real stage's learning on the capture (what `transfer.app real=oi_stream real.path=...` runs)."""
-    from omegaconf import OmegaConf
-
-    from transfer.experiments.transfer import get_advisers, question_table, real_topology
-    from transfer.experiments.common import tracker_for
-    from transfer.logs import load_log
-
-    mapping = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "real" / "oi_stream.yaml"))
-    log_table, _ = load_log(capture, mapping=mapping)
-    table, ranges = question_table(log_table, cfg.transfer.questions, cfg.transfer.features, str(capture))
-    advisers = get_advisers(cfg, tracker_for(cfg))
-    topo, hordes, _ = real_topology(cfg, table, ranges, advisers)
-    return topo.names, topo.run(table, hordes=hordes).predictions
-
-
-def _commands_tail(vc, n=2):
-    return [(c["name"], c["data"]) for c in vc.commands()[-n:]]
-
-
-STOP_TAIL = [("drive_direct", [0, 0, 0, 0]), ("stop", [])]
 
 
 def test_live_session_counts_match_and_the_capture_replays_to_the_same_predictions(virtual_create, live_cfg, tmp_path):
@@ -59,7 +32,7 @@ def test_live_session_counts_match_and_the_capture_replays_to_the_same_predictio
     end = run_session(cfg)
     stats = vc.stop()
     s = end.summary
-    assert (end.exit_code, end.status, _status(end)) == (0, "FINISHED", "FINISHED"), end.reason
+    assert (end.exit_code, end.status, run_status(end)) == (0, "FINISHED", "FINISHED"), end.reason
     # frames: the server's count of frames written whole == the live parser's count == rows learned
     assert s["frames"] == stats["frames_sent"] == s["steps"] > 100
     assert s["bad_checksum"] == s["truncated"] == s["bytes_outside_frames"] == 0
@@ -69,10 +42,10 @@ def test_live_session_counts_match_and_the_capture_replays_to_the_same_predictio
     assert [c["name"] for c in cmds[:3]] == ["start", "safe", "stream"]
     assert cmds[2]["data"] == [11, 7, 9, 10, 11, 12, *LIGHT_BUMPS]
     assert ("drive_direct", [255, 206, 0, 50]) in [(c["name"], c["data"]) for c in cmds]  # right -50, left +50
-    assert _commands_tail(vc) == STOP_TAIL
+    assert commands_tail(vc) == STOP_TAIL
     # predictions: finite, and the offline replay of the capture gives the same, step for step
     live = pd.read_parquet(predictions_path(s["capture"]))
-    names, Y = _replay(cfg, Path(s["capture"]))
+    names, Y = replay(cfg, Path(s["capture"]))
     L = live[[f"pred/{n}" for n in names]].to_numpy()
     assert np.isfinite(L).all() and L.shape == Y.shape == (s["steps"], 24)
     np.testing.assert_allclose(L, Y, rtol=0, atol=1e-12)
@@ -90,14 +63,14 @@ def test_live_session_counts_match_and_the_capture_replays_to_the_same_predictio
 def test_create1_session_stops_with_pause_and_start(virtual_create, live_cfg):
     """A Create 1 (create_transfer: cliff and wall signals) has no Stop: Drive Direct 0 0, Pause Stream, Start."""
     vc = virtual_create("realtime=false", "robot=create1", "arena=tape_floor")
-    cfg = live_cfg("experiment=create_transfer", "adviser=none", f"port={vc.port}", "duration_s=0.5")
+    cfg = live_cfg("experiment=create_transfer", "adviser=none", f"port={vc.port}", "duration_s=1")
     end = run_session(cfg)
     stats = vc.stop()
     assert (end.exit_code, end.status) == (0, "FINISHED"), end.reason
-    assert end.summary["frames"] == stats["frames_sent"] > 100
+    assert end.summary["frames"] == stats["frames_sent"] > 50  # realtime=false: the rate is the machine's
     cmds = vc.commands()
     assert cmds[2]["name"] == "stream" and max(cmds[2]["data"][1:]) <= 42  # Create 1 packets only
-    assert _commands_tail(vc, 3) == [("drive_direct", [0, 0, 0, 0]), ("pause_resume", [0]), ("start", [])]
+    assert commands_tail(vc, 3) == [("drive_direct", [0, 0, 0, 0]), ("pause_resume", [0]), ("start", [])]
     assert stats["refused"] == 0
 
 
@@ -108,11 +81,11 @@ def test_cliff_while_driving_stops_the_robot(virtual_create, live_cfg):
                    "behaviour=spin_constant")
     end = run_session(cfg)
     stats = vc.stop()
-    assert (end.exit_code, end.status, _status(end)) == (2, "FINISHED", "FINISHED"), end.reason
+    assert (end.exit_code, end.status, run_status(end)) == (2, "FINISHED", "FINISHED"), end.reason
     assert end.reason.startswith("safety stop: cliff_") and "while driving" in end.reason
     names = [c["name"] for c in vc.commands()]
     assert names.count("drive_direct") == 2  # the spin, then the stop
-    assert _commands_tail(vc) == STOP_TAIL
+    assert commands_tail(vc) == STOP_TAIL
     assert end.summary["frames"] == stats["frames_sent"]
 
 
@@ -123,9 +96,9 @@ def test_an_error_in_learning_stops_the_robot_and_saves_the_data(virtual_create,
                    "behaviour=spin_constant", "learner.alpha=1e300")
     end = run_session(cfg)
     stats = vc.stop()
-    assert (end.exit_code, end.status, _status(end)) == (1, "FAILED", "FAILED")
+    assert (end.exit_code, end.status, run_status(end)) == (1, "FAILED", "FAILED")
     assert "diverged" in end.reason, end.reason
-    assert _commands_tail(vc) == STOP_TAIL
+    assert commands_tail(vc) == STOP_TAIL
     assert scan_frames(Path(end.summary["capture"]).read_bytes()).n_frames == end.summary["frames"] == \
         stats["frames_sent"]
 
@@ -136,25 +109,25 @@ def test_robot_goes_silent_stop_sent_data_saved(virtual_create, live_cfg):
                    "stream_timeout_s=0.4")
     end = run_session(cfg)
     stats = vc.stop()
-    assert (end.exit_code, end.status, _status(end)) == (1, "FAILED", "FAILED")
+    assert (end.exit_code, end.status, run_status(end)) == (1, "FAILED", "FAILED")
     assert "no data from the robot for" in end.reason and cfg.port in end.reason
     assert end.summary["duration_s"] < 3  # detected after the timeout, not at duration_s=20
     assert end.summary["frames"] == stats["frames_sent"] == 150 == end.summary["steps"]
     assert scan_frames(Path(end.summary["capture"]).read_bytes()).n_frames == 150  # saved
-    assert _commands_tail(vc) == STOP_TAIL
+    assert commands_tail(vc) == STOP_TAIL
 
 
 def test_garbage_and_bad_checksums_are_rejected_counted_and_learning_goes_on(virtual_create, live_cfg):
     vc = virtual_create("realtime=false", "faults.garbage_after_frames=100", "faults.garbage_frames=60",
                         "faults.garbage_bytes=9")
-    cfg = live_cfg("experiment=lightbump_transfer", "adviser=none", f"port={vc.port}", "duration_s=1.5")
+    cfg = live_cfg("experiment=lightbump_transfer", "adviser=none", f"port={vc.port}", "duration_s=3")
     end = run_session(cfg)
     stats = vc.stop(sig=signal.SIGTERM)
     assert stats["reason"] == "stopped by SIGTERM"
     s = end.summary
     assert (end.exit_code, end.status) == (0, "FINISHED"), end.reason
     assert stats["frames_corrupted"] == 30 and stats["garbage_bytes_sent"] == 30 * 9
-    assert s["frames"] == stats["frames_sent"] == s["steps"] > 300  # learning went on past the bad spell
+    assert s["frames"] == stats["frames_sent"] == s["steps"] > 200  # learning went on past the bad spell (160)
     assert s["bad_checksum"] + s["truncated"] >= 30
     frame_len = 3 + len(LIGHT_BUMPS) * 3
     assert s["bytes_outside_frames"] == stats["garbage_bytes_sent"] + stats["frames_corrupted"] * frame_len
@@ -166,7 +139,7 @@ def test_port_disappears_clean_exit_data_saved(virtual_create, live_cfg):
     end = run_session(cfg)
     stats = vc.stop(exits_itself=True)
     assert "hung up the port" in stats["reason"]
-    assert (end.exit_code, end.status, _status(end)) == (1, "FAILED", "FAILED")
+    assert (end.exit_code, end.status, run_status(end)) == (1, "FAILED", "FAILED")
     assert "disappeared" in end.reason and cfg.port in end.reason
     assert end.summary["frames"] == stats["frames_sent"] == 120
     assert scan_frames(Path(end.summary["capture"]).read_bytes()).n_frames == 120
@@ -193,7 +166,7 @@ def test_sigterm_sends_the_stop_last_and_the_run_ends_killed(virtual_create, tmp
     stats = vc.stop()
     assert proc.returncode == 143, err[-3000:]
     assert "stopped by SIGTERM" in out
-    assert _commands_tail(vc) == STOP_TAIL  # the last commands the robot got: wheels 0, then Stop
+    assert commands_tail(vc) == STOP_TAIL  # the last commands the robot got: wheels 0, then Stop
     summary = json.loads(Path(str(capture) + ".summary.json").read_text())
     assert summary["status"] == "KILLED"
     assert summary["frames"] == stats["frames_sent"]

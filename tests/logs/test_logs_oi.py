@@ -111,15 +111,101 @@ def test_time_from_period_counts_lost_frames(tmp_path):
     assert meta["oi_time_source"].startswith("stream period")
 
 
-def test_sidecar_chunks_give_repeated_times(tmp_path):
+def test_sidecar_chunks_are_spread_back_at_the_stream_period(tmp_path):
     df = random_table("create1", n=6, derived=False)
     data, starts = encode_frames(df)
     path = tmp_path / "s.oi"
     path.write_bytes(data)
-    # host read three frames per chunk
+    # host read three frames per chunk: the last of each keeps the read's time, the others 15 ms apart before it
     sidecar_path(path).write_text(f"byte_offset,t\n0,10.0\n{starts[3]},10.05\n")
+    table, meta, _ = read_oi(path)
+    np.testing.assert_allclose(table["t"], [9.97, 9.985, 10.0, 10.02, 10.035, 10.05], rtol=0, atol=1e-12)
+    assert table["t"].iloc[2] == 10.0 and table["t"].iloc[5] == 10.05
+    assert "spread back" in meta["oi_frame_times"]
+
+
+def test_sidecar_chunks_that_would_overlap_the_previous_read_are_spread_evenly(tmp_path):
+    df = random_table("create1", n=7, derived=False)
+    data, starts = encode_frames(df)
+    path = tmp_path / "s.oi"
+    path.write_bytes(data)
+    # reads: frame 0 at 10.0; frames 1-3 only 20 ms later (45 ms of stream would reach back before 10.0);
+    # frames 4-6 with the same receive time in two sidecar lines (one read, for the times)
+    sidecar_path(path).write_text(f"byte_offset,t\n0,10.0\n{starts[1]},10.02\n{starts[4]},10.2\n"
+                                  f"{starts[5]},10.2\n")
     table, _, _ = read_oi(path)
-    assert table["t"].tolist() == [10.0, 10.0, 10.0, 10.05, 10.05, 10.05]
+    d = 0.02 / 3
+    np.testing.assert_allclose(table["t"], [10.0, 10.0 + d, 10.0 + 2 * d, 10.02, 10.17, 10.185, 10.2], rtol=0,
+                               atol=1e-12)
+    assert (np.diff(table["t"]) > 0).all()
+
+
+def _spread_reference(frame_read_times: list[float], period: float) -> list[float]:
+    """The rule of times_from_sidecar, frame by frame: group the frames by receive time, spread each group back."""
+    groups: list[list[int]] = []
+    for i, t in enumerate(frame_read_times):
+        if groups and frame_read_times[groups[-1][0]] == t:
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    out = [0.0] * len(frame_read_times)
+    prev = None
+    for g in groups:
+        T, m = frame_read_times[g[0]], len(g)
+        step = period
+        if prev is not None and T > prev and T - (m - 1) * period <= prev:
+            step = (T - prev) / m
+        for k, i in enumerate(g):
+            out[i] = T - (m - 1 - k) * step
+        prev = T
+    return out
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 8), st.sampled_from([0.0, 1e-6, 0.004, 0.015, 0.03, 0.2])),
+                min_size=1, max_size=40))
+def test_fuzz_sidecar_times_are_unique_and_increasing(reads):
+    """Random reads (0-8 frames each, receive times 0 to 200 ms apart, equal ones too): every frame gets a time of
+    its own, strictly increasing, the last of each read its receive time; equal to a frame-by-frame reference."""
+    from transfer.logs.oi import times_from_sidecar
+
+    table = random_table("create1", n=max(1, sum(n for n, _ in reads)), derived=False)
+    data, starts = encode_frames(table)
+    length = len(data) // len(table)
+    offsets, times, frame_times, t, k = [], [], [], 5.0, 0
+    for n, gap in reads:
+        t += gap
+        offsets.append(k * length)
+        times.append(t)
+        frame_times += [t] * n
+        k += n
+    n_frames = len(frame_times)
+    if n_frames == 0:
+        return
+    scan = scan_frames(data[:n_frames * length])
+    got = times_from_sidecar(scan, np.array(offsets), np.array(times), period=0.015)
+    np.testing.assert_allclose(got, _spread_reference(frame_times, 0.015), rtol=0, atol=1e-12)
+    assert (np.diff(got) > 0).all()
+    last = np.r_[np.diff(frame_times) != 0, True]
+    np.testing.assert_array_equal(got[last], np.array(frame_times)[last])
+
+
+def test_a_chunked_capture_loads_with_the_default_policy(tmp_path):
+    """The capture of a host that read a backlog now and then loads without a policy: no repeated time."""
+    from transfer.logs import load_log
+
+    df = random_table("create2", n=60, derived=False)
+    data, starts = encode_frames(df)
+    path = tmp_path / "c.oi"
+    path.write_bytes(data)
+    rng = np.random.default_rng(3)
+    cuts = np.unique(np.r_[0, rng.choice(np.arange(1, 60), 20, replace=False)])
+    last = np.r_[cuts[1:], 60] - 1  # each read's last frame: it arrived a little after the robot sent it
+    lines = [f"{starts[c]},{float(0.015 * e + rng.uniform(0.001, 0.004))!r}" for c, e in zip(cuts, last)]
+    sidecar_path(path).write_text("byte_offset,t\n" + "\n".join(lines) + "\n")
+    table, report = load_log(path)
+    assert len(table) == 60 and (np.diff(table["t"]) > 0).all()
+    assert not [i for i in report.issues if i.kind == "duplicate_timestamp"]
 
 
 def test_no_frames_is_a_clear_error(tmp_path):

@@ -25,7 +25,10 @@ def message(end) -> str:
     rejected = f"{s['bad_checksum']} bad checksum, {s['truncated']} truncated, {s['bytes_outside_frames']} bytes"
     return (f"live: {end.reason}. Received {s['frames']} frames ({s['bytes']} bytes; rejected {rejected}) in "
             f"{s['duration_s']:.1f} s, learned {s['steps']} steps (slowest {s['max_step_ms']:.2f} ms, "
-            f"{s['slow_steps']} over the stream period); last commands sent: {', '.join(s['last_commands'])}"
+            f"{s['slow_steps']} over the stream period)"
+            + (f"; the stop was sent {s['hazard_to_stop_ms']:.1f} ms after the hazard frame arrived"
+               if s.get("hazard_to_stop_ms") is not None else "")
+            + f"; last commands sent: {', '.join(s['last_commands'])}"
             + (f" (problems: {'; '.join(s['problems'])})" if s["problems"] else "")
             + f". Capture {s['capture']} (+ .times.csv), predictions {s['predictions']}; MLflow run "
             f"{s.get('mlflow_run_id')} {end.status}.")

@@ -4,7 +4,8 @@ The frames of a chunk (log-table rows decoded by the parser) go through the same
 run (feature signals as they are, question cumulants ``target / scale`` or thresholded), then through
 :meth:`transfer.topology.Topology.online`, one step per frame in arrival order.  Every step is timed: a step slower
 than the stream period is counted (and reported by the session); nothing is skipped to catch up -- frames wait in the
-port's buffer.
+session's queue (the safety checks do not wait for learning: :mod:`.reader`).  If a step fails, the predictions of
+the steps before it are kept, so :attr:`LiveLearner.predictions` always holds one row per step counted.
 """
 from __future__ import annotations
 
@@ -55,21 +56,25 @@ class LiveLearner:
         table, _ = question_table(frames, self.questions, self.features, source)
         cols = [np.asarray(table[n], dtype=np.float64).tolist() for n in self.signals]
         out = np.empty((len(frames), len(self.names)))
-        for i, row in enumerate(zip(*cols)):
-            t0 = time.perf_counter()
-            y = self.online.step(dict(zip(self.signals, row)))
-            dt = time.perf_counter() - t0
-            if not np.isfinite(y).all():
-                j = int(np.flatnonzero(~np.isfinite(y))[0])
-                raise FloatingPointError(f"live step {self.steps}: GVF '{self.names[j]}' predicts {y[j]} "
-                                         f"(non-finite); lower learner.alpha")
-            self.learn_s += dt
-            self.max_step_s = max(self.max_step_s, dt)
-            if dt > self.period:
-                self.slow_steps += 1
-            out[i] = y
-            self.steps += 1
-        self.predictions.extend(out)
+        done = 0
+        try:
+            for i, row in enumerate(zip(*cols)):
+                t0 = time.perf_counter()
+                y = self.online.step(dict(zip(self.signals, row)))
+                dt = time.perf_counter() - t0
+                if not np.isfinite(y).all():
+                    j = int(np.flatnonzero(~np.isfinite(y))[0])
+                    raise FloatingPointError(f"live step {self.steps}: GVF '{self.names[j]}' predicts {y[j]} "
+                                             f"(non-finite); lower learner.alpha")
+                self.learn_s += dt
+                self.max_step_s = max(self.max_step_s, dt)
+                if dt > self.period:
+                    self.slow_steps += 1
+                out[i] = y
+                self.steps += 1
+                done = i + 1
+        finally:  # also when a step raised: the rows learned before it are kept (steps counts them)
+            self.predictions.extend(out[:done])
         return out
 
     def frame(self) -> pd.DataFrame:

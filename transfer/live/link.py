@@ -8,9 +8,14 @@ Passive, no driving).
 
 Every command written is kept in :attr:`RobotLink.sent` (time, bytes), so a session can report -- and a test
 check -- what the robot was told last.
+
+Thread-safe writes: one lock is held for each command, and for the whole stop sequence, so no other command can
+come between Drive Direct 0 0 and Stop; after :meth:`RobotLink.safe_stop` the link sends no drive command any more.
+One thread reads the port (the session's reader); any thread may write.
 """
 from __future__ import annotations
 
+import threading
 import time
 
 import serial
@@ -34,18 +39,26 @@ class RobotLink:
             if "Permission denied" in str(e):
                 hint = " (add yourself to the port's group, e.g. `sudo usermod -aG dialout $USER`, and log in again)"
             raise LinkError(f"port {port}: cannot open it at {self.baud} baud: {e}{hint}") from None
-        self.sent: list[tuple[float, bytes]] = []
+        self.sent: list[tuple[float, bytes]] = []  # (time.monotonic() when written to the port, command)
         self.driving = False
+        self.stopped = False  # a safe stop was made (or tried): no drive command is sent any more
+        self.stop_written_at: float | None = None  # when the safe stop's Drive Direct 0 0 was written to the port
+        self.stop_flushed_at: float | None = None  # ... and when the port had sent it (tcdrain; a pty: read by the peer)
         self.closed = False
+        self._lock = threading.RLock()
 
     # ---------------------------------------------------------------------------------------------- commands
-    def send(self, command: bytes) -> None:
-        try:
-            self.serial.write(command)
-            self.serial.flush()
-        except (serial.SerialException, OSError) as e:
-            raise LinkError(f"port {self.port}: write failed ({e}); is the robot still connected?") from None
-        self.sent.append((time.monotonic(), bytes(command)))
+    def send(self, command: bytes) -> float:
+        """Write a command and wait until the port has sent it; returns when it was written (``time.monotonic()``)."""
+        with self._lock:
+            try:
+                self.serial.write(command)
+                written = time.monotonic()
+                self.sent.append((written, bytes(command)))
+                self.serial.flush()
+            except (serial.SerialException, OSError) as e:
+                raise LinkError(f"port {self.port}: write failed ({e}); is the robot still connected?") from None
+            return written
 
     def start_stream(self, packet_ids: list[int], settle_s: float = 0.1) -> None:
         """Start (Passive), Safe (driving allowed, the robot's own protection on), then Stream the packets.
@@ -58,24 +71,39 @@ class RobotLink:
         time.sleep(settle_s)
         self.send(oc.stream(packet_ids))
 
-    def drive_direct(self, left: float, right: float) -> None:
-        self.send(oc.drive_direct(right, left))
-        self.driving = (left, right) != (0, 0)
+    def drive_direct(self, left: float, right: float) -> bool:
+        """Send Drive Direct (right wheel first on the wire); False (nothing sent) once the link has stopped."""
+        with self._lock:
+            if self.stopped:
+                return False
+            self.send(oc.drive_direct(right, left))
+            self.driving = (left, right) != (0, 0)
+            return True
 
     def safe_stop(self) -> list[str]:
         """Wheels to 0, then close the OI (Create 2: Stop 173) or back to Passive (Create 1: Pause Stream, Start).
 
+        Under the link's lock, so nothing comes between; :attr:`stop_written_at` is when Drive Direct 0 0 was written
+        (None if it could not be).  After it, :meth:`drive_direct` sends nothing.
         Never raises: returns what failed (a gone port cannot be told anything)."""
         problems = []
         seq = [oc.drive_direct(0, 0)]
         seq += [oc.stop()] if self.robot == "create2" else [oc.pause_stream(), oc.start()]
-        for cmd in seq:
-            try:
-                self.send(cmd)
-            except LinkError as e:
-                problems.append(str(e))
-                break
-        self.driving = False
+        with self._lock:
+            self.stopped = True
+            for k, cmd in enumerate(seq):
+                n = len(self.sent)
+                try:
+                    self.send(cmd)
+                except LinkError as e:
+                    problems.append(str(e))
+                    break
+                finally:
+                    if k == 0 and len(self.sent) > n:  # written (even if its flush failed)
+                        self.stop_written_at = self.sent[n][0]
+                if k == 0:
+                    self.stop_flushed_at = time.monotonic()
+            self.driving = False
         return problems
 
     # -------------------------------------------------------------------------------------------------- read
@@ -112,7 +140,7 @@ class RobotLink:
     def last_commands(self) -> list[str]:
         """The last three commands sent, readable (``drive_direct right 0 left 0``, ``stop``)."""
         out = []
-        for _, c in self.sent[-3:]:
+        for _, c in list(self.sent)[-3:]:
             cmd = oc.Command(c[0], c[1:])
             if c[0] == oc.OP.DRIVE_DIRECT:
                 out.append("drive_direct right {} left {}".format(*cmd.words()))

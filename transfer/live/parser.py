@@ -15,20 +15,27 @@ chunk; frames and bytes outside frames add up exactly to the offline counts, the
 
 Encoder counts (packets 43/44, 16-bit, wrapping) are unwrapped across chunks as the offline reader unwraps them over
 the whole capture.
+
+Two costs, two uses: :meth:`StreamParser.feed` with ``decode=False`` only scans (~0.2 ms a read), and
+:meth:`StreamParser.flags` reads bits (bumps, cliffs) straight from the accepted frames' bytes -- what a session's
+reader thread needs at once, for the safety stop; :meth:`StreamParser.decode` turns a run of consecutive chunks into
+table rows in one go (~2 ms a call, mostly pandas) -- what the learner needs, when it gets to them.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from transfer.logs.derive import unwrap_counter, wrap_counter
-from transfer.logs.oi import HEADER, ScanResult, decode_frames, scan_frames
+from transfer.logs.oi import HEADER, PACKETS, ScanResult, decode_frames, scan_frames
 
 __all__ = ["StreamParser", "Chunk"]
 
 _ENCODERS = ("left_encoder_counts", "right_encoder_counts")
+#: column -> (packet id, bit): the bit of a bit packet (7, 45), or None for a packet of its own (e.g. cliffs 9-12)
+_COLUMN_PACKET = {c: (pid, bit if p.is_bits else None) for pid, p in PACKETS.items() for bit, c in enumerate(p.columns)}
 
 
 @dataclass
@@ -38,7 +45,7 @@ class Chunk:
     offset: int
     data: bytes
     scan: ScanResult
-    table: pd.DataFrame = field(default_factory=pd.DataFrame)
+    table: pd.DataFrame | None = None  # None: not decoded (no frames, or ``feed(decode=False)``)
 
     @property
     def n_frames(self) -> int:
@@ -51,14 +58,16 @@ class StreamParser:
         self.offset = 0  # stream offset of the first byte not yet committed
         self.counts = {"frames": 0, "bad_checksum": 0, "truncated": 0, "bytes_outside_frames": 0, "bytes": 0}
         self._encoder_last: dict[str, tuple[int, int]] = {}  # column -> (last wrapped reading, last unwrapped)
+        self._plans: dict = {}  # (layout, columns) -> what flags() reads
 
     @property
     def pending(self) -> int:
         """Bytes received but not committed yet (an incomplete frame at the end)."""
         return len(self._buf)
 
-    def feed(self, data: bytes, final: bool = False) -> Chunk:
-        """Add received bytes; return the frames now certain.  ``final``: the stream has ended, commit everything."""
+    def feed(self, data: bytes, final: bool = False, decode: bool = True) -> Chunk:
+        """Add received bytes; return the frames now certain.  ``final``: the stream has ended, commit everything.
+        ``decode=False``: leave ``chunk.table`` empty (:meth:`decode` the chunks later, in order)."""
         self._buf += data
         buf = bytes(self._buf)
         scan = scan_frames(buf)
@@ -71,9 +80,73 @@ class StreamParser:
         self.offset += cut
         for k, v in scan.counts().items():
             self.counts[k] += v
-        if scan.n_frames:
+        if scan.n_frames and decode:
             chunk.table = self._unwrap(decode_frames(buf, scan))
         return chunk
+
+    def decode(self, chunks: list[Chunk]) -> pd.DataFrame:
+        """The frames of consecutive chunks of :meth:`feed` (``decode=False``), in order, as table rows.
+
+        The chunks' bytes are one piece of the stream, cut where no frame was pending, so their scan holds exactly
+        the chunks' frames (checked).  Call it for every chunk with frames, in order: the encoder counts are unwrapped
+        across calls."""
+        chunks = [c for c in chunks if c.n_frames]
+        if not chunks:
+            return pd.DataFrame()
+        for a, b in zip(chunks, chunks[1:]):
+            if b.offset < a.offset + len(a.data):
+                raise ValueError(f"StreamParser.decode: chunk at byte {b.offset} overlaps the one at {a.offset}")
+        if len(chunks) == 1:
+            data, scan = chunks[0].data, chunks[0].scan
+        else:
+            start = chunks[0].offset
+            data = bytearray()
+            for c in chunks:  # a gap (chunks without frames left out) holds no frame: filled, not scanned as one
+                data += bytes(c.offset - start - len(data)) + c.data
+            data = bytes(data)
+            scan = scan_frames(data)
+            want = np.concatenate([c.scan.starts + (c.offset - start) for c in chunks])
+            if not np.array_equal(scan.starts, want):
+                raise RuntimeError(f"StreamParser.decode: the scan of bytes {start}..{start + len(data)} found "
+                                   f"{scan.n_frames} frames where the chunks hold {len(want)}")
+        return self._unwrap(decode_frames(data, scan))
+
+    def flags(self, chunk: Chunk, columns: tuple[str, ...]) -> np.ndarray:
+        """``(frames, columns)`` booleans read from the frames' bytes: a bit of a bit packet (``bump_left``: packet
+        7 bit 1), or a packet's value != 0 (``cliff_left``: packet 9); False where a frame's layout lacks the packet.
+        The same bits :func:`transfer.logs.oi.decode_frames` gives, without building a table."""
+        scan = chunk.scan
+        out = np.zeros((scan.n_frames, len(columns)), dtype=bool)
+        if not scan.n_frames:
+            return out
+        buf = np.frombuffer(chunk.data, dtype=np.uint8)
+        for k, layout in enumerate(scan.layouts):
+            rows = np.flatnonzero(scan.layout_index == k)
+            if rows.size == 0:
+                continue
+            j, offsets, bits, wide = self._flag_plan(layout, tuple(columns))
+            if not j.size:
+                continue
+            at = scan.starts[rows][:, None] + offsets[None, :]
+            value = buf[at].astype(np.int64)
+            if wide.any():  # two-byte packets: big-endian
+                value[:, wide] = (value[:, wide] << 8) | buf[at[:, wide] + 1]
+            out[rows[:, None], j[None, :]] = np.where(bits >= 0, (value >> np.maximum(bits, 0)) & 1, value != 0)
+        return out
+
+    def _flag_plan(self, layout, columns: tuple[str, ...]):
+        """For :meth:`flags`: the columns a layout carries, their data offsets in the frame, bits (-1: a value)."""
+        key = (layout, columns)
+        plan = self._plans.get(key)
+        if plan is None:
+            offsets = dict(layout.leaves)
+            found = [(j, pid, bit) for j, (pid, bit) in enumerate(_COLUMN_PACKET[c] for c in columns)
+                     if pid in offsets]
+            plan = self._plans[key] = (np.array([j for j, _, _ in found], dtype=np.int64),
+                                       np.array([offsets[pid] for _, pid, _ in found], dtype=np.int64),
+                                       np.array([-1 if bit is None else bit for _, _, bit in found], dtype=np.int64),
+                                       np.array([PACKETS[pid].size == 2 for _, pid, _ in found], dtype=bool))
+        return plan
 
     @staticmethod
     def _cut(buf: bytes, scan: ScanResult) -> int:

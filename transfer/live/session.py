@@ -6,9 +6,12 @@ offline), then Start, Safe and Stream for exactly the packets the experiment's s
 (:data:`transfer.logs.schema.FIELDS` gives each signal's packet), plus packets 7 (bumps, wheel drops) and 9-12
 (cliffs) when it drives, for the safety stop.
 
-The loop: read what has arrived, append it to the capture, parse it incrementally, learn one step per frame, check
-the safety conditions, send the behaviour's next wheel command if it changed, show progress, and every 2 s hand a
-batch of metric points to a thread that sends it to MLflow (a batch takes ~0.1 s on sqlite; the port must not wait).
+The loop runs in two threads.  The reader (:class:`.reader.StreamReader`) reads what has arrived, appends it to the
+capture, parses it incrementally, checks the hazard bits of every frame -- and sends the stop itself, within one read
+of the hazard frame, whatever the learner's backlog --, hands the frames to the learner through a queue and sends the
+behaviour's next wheel command if it changed.  The main thread learns one step per frame, in order, as fast as it
+can (it may lag; no frame is dropped and it catches up), shows progress, and every 2 s hands a batch of metric points
+to a thread that sends it to MLflow (a batch takes ~0.1 s on sqlite).
 
 Stops, and what the session reports (the exit code of ``python -m transfer.live`` and the MLflow run's status):
 
@@ -26,7 +29,11 @@ SIGTERM                                    143         KILLED     the signal
 
 Whatever the reason, the robot is told to stop first (:meth:`RobotLink.safe_stop`: Drive Direct 0 0, then Stop 173,
 or on a Create 1 Pause Stream and Start 128); then the port is read until quiet (``drain_s``) so that every frame the
-robot sent is in the capture and learned on; then the capture, the predictions and the metrics are saved.
+robot sent is in the capture and learned on; then the capture, the predictions (every step learned, up to a learning
+error if there was one), the config, the summary and the metrics are saved.  Signals: during the set-up (nothing sent
+to the robot yet) SIGINT / SIGTERM abort it; from the stream on they are recorded, never raised -- the first ends the
+stream as the table says, later ones (the clean-up has begun) are deferred until the motors are stopped and everything
+is saved; a deferred SIGTERM still ends the session 143 / KILLED.
 """
 from __future__ import annotations
 
@@ -55,6 +62,7 @@ from .config import BAUD
 from .learner import LiveLearner
 from .link import LinkError, RobotLink
 from .parser import StreamParser
+from .reader import StreamReader
 
 log = logging.getLogger(__name__)
 
@@ -62,13 +70,7 @@ __all__ = ["run_session", "SessionEnd", "stream_packets", "SAFETY_PACKETS", "pre
 
 #: Packets streamed in addition when the session drives: 7 bumps and wheel drops, 9-12 cliffs.
 SAFETY_PACKETS = (7, 9, 10, 11, 12)
-_HAZARDS = ("bump_left", "bump_right", "wheel_drop_left", "wheel_drop_right", "wheel_drop_caster", "cliff_left",
-            "cliff_front_left", "cliff_front_right", "cliff_right")
 _DRIVABLE = ("spin_constant", "spin_random_speed")  # open-loop behaviours: the command depends on time only
-
-
-class StreamSilent(LinkError):
-    """No byte from the robot for longer than the stream timeout."""
 
 
 @dataclass
@@ -146,11 +148,19 @@ def _learning_setup(cfg, tracker):
 
 
 class _Signals:
-    """SIGTERM -> SystemExit(143) and SIGINT -> KeyboardInterrupt, once: a second signal during the clean-up is
-    ignored, so the stop command and the saving are not interrupted."""
+    """SIGINT / SIGTERM for a session.
+
+    During the set-up (:attr:`raising`; nothing has been sent to the robot) the first one raises --
+    ``KeyboardInterrupt`` or ``SystemExit(143)`` -- to abort it (e.g. the training of an adviser); later ones are
+    recorded.  From :meth:`stream` on nothing is raised: each signal is recorded with the phase it came in, and the
+    session's callback is called (a plain attribute assignment: no I/O, no lock, from the handler).  So the stop
+    command and the saving are never interrupted."""
 
     def __init__(self):
-        self.received: str | None = None
+        self.received: list[tuple[str, str]] = []  # (signal name, phase: set-up | stream | clean-up)
+        self.raising = True
+        self.phase = "set-up"
+        self.on_signal = None
         self._old = {}
 
     def __enter__(self):
@@ -158,13 +168,26 @@ class _Signals:
             self._old[s] = signal.signal(s, self._handle)
         return self
 
+    def stream(self, on_signal) -> None:
+        """From now on record, never raise; ``on_signal(name)`` returns the phase the signal came in."""
+        self.on_signal = on_signal
+        self.raising = False
+        self.phase = "stream"
+
     def _handle(self, signum, frame):
-        if self.received is not None:
-            return
-        self.received = signal.Signals(signum).name
-        if signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        raise SystemExit(128 + signum)
+        name = signal.Signals(signum).name
+        if self.raising:
+            self.raising = False
+            self.received.append((name, "set-up"))
+            if signum == signal.SIGINT:
+                raise KeyboardInterrupt
+            raise SystemExit(128 + signum)
+        phase = self.on_signal(name) if self.on_signal is not None else self.phase
+        self.received.append((name, phase))
+
+    @property
+    def first(self) -> str | None:
+        return self.received[0][0] if self.received else None
 
     def __exit__(self, *exc):
         for s, h in self._old.items():
@@ -206,95 +229,116 @@ class _MetricsSender:
 
 
 class _Session:
+    """The main thread's side of the loop: learn the frames the reader queues, progress, metrics; the end."""
+
+    #: at most this many queued frames are learned in one call (one learning table: ~5x faster than frame by frame)
+    BATCH = 256
+
     def __init__(self, cfg, link: RobotLink, learner: LiveLearner, headline, schedule):
         self.cfg, self.link, self.learner = cfg, link, learner
         self.capture: CaptureWriter | None = None
         self.run = None  # the MLflow run (tracker.run(...))
         self.sender: _MetricsSender | None = None
+        self.reader: StreamReader | None = None
         self.summary: dict = {}
+        self.end: SessionEnd | None = None  # set once the session has ended and saved (then re-raised errors carry it)
         self.parser = StreamParser()
         self.headline = headline
         self.head_idx = [learner.names.index(n) for n in headline]
         self.schedule = schedule
-        self.command = (0.0, 0.0)
-        self.frames = 0
-        self.safety: str | None = None
-        self.learn_error: Exception | None = None
+        self.queue: queue.Queue = queue.Queue()
+        self.error: BaseException | None = None  # a learning (or main-thread) error: the stream is stopped
+        self.stop_signal: str | None = None  # the signal that ended the stream
         self.points: list[tuple] = []
+        self.max_backlog = 0
         self.t0 = time.monotonic()
-        self.t_stream = self.t0
         self._last_progress = self.t0
         self._last_flush = self.t0
         self._warned_slow = False
+        self._told_draining = False
         self._isatty = sys.stderr.isatty()
 
-    # ------------------------------------------------------------------------------------------ per chunk
-    def take(self, data: bytes, learn_only: bool = False, final: bool = False) -> None:
-        now = time.monotonic()
-        if data:
-            self.capture.write(data, now - self.t0)
-        chunk = self.parser.feed(data, final=final)
-        if chunk.n_frames == 0:
-            return
-        frames = chunk.table
-        self.frames += len(frames)
-        if self.learn_error is not None:  # after a learning error: still capture and count what arrives
+    @property
+    def t_stream(self) -> float:
+        return self.reader.t_stream if self.reader is not None else self.t0
+
+    @property
+    def frames(self) -> int:
+        return self.reader.frames if self.reader is not None else 0
+
+    # ------------------------------------------------------------------------------------------------- signals
+    def on_signal(self, name: str) -> str:
+        """Called from the signal handler (main thread, between two bytecodes): no I/O, attribute assignments only."""
+        r = self.reader
+        if self.stop_signal is None and r.cause is None and r.stop_request is None and self.error is None:
+            self.stop_signal = name
+            r.stop_request = "stopped by Ctrl-C (SIGINT)" if name == "SIGINT" else f"stopped by {name}"
+            return "stream"
+        return "clean-up"
+
+    # ---------------------------------------------------------------------------------------------- the loop
+    def consume(self) -> None:
+        """Learn every frame the reader queues, in order, until it puts None (after its drain)."""
+        done = False
+        while not done:
+            batch, n = [], 0
+            try:
+                item = self.queue.get(timeout=0.05)
+                while item is not None:
+                    batch.append(item)
+                    n += item.n_frames
+                    if n >= self.BATCH:
+                        break
+                    item = self.queue.get_nowait()
+            except queue.Empty:
+                pass
+            else:
+                done = item is None
+            try:
+                if batch:
+                    self.learn(batch)
+                if self.reader.draining.is_set() and not self._told_draining:
+                    self._told_draining = True
+                    self.tell_stopping()
+                self.tick(time.monotonic())
+            except Exception as e:  # progress, metrics: stop the robot, save what there is
+                self.fail(e)
+
+    def fail(self, e: BaseException) -> None:
+        if self.error is None:
+            self.error = e
+            log.error("live: %s: %s; stopping the robot, saving what was received and learned", type(e).__name__, e,
+                      exc_info=e)
+        if self.reader.stop_request is None:
+            self.reader.stop_request = f"stopped by an error ({type(e).__name__})"
+
+    def learn(self, chunks: list) -> None:
+        """Decode the chunks (the parser's, in order) and learn one step per frame."""
+        self.max_backlog = max(self.max_backlog, self.frames - self.learner.steps)
+        if self.error is not None:  # after an error: the frames are captured and counted (reader), not learned
             return
         first_step = self.learner.steps
         slow_before = self.learner.slow_steps
         try:
-            Y = self.learner.learn(frames)
+            self.learner.learn(self.parser.decode(chunks))
         except Exception as e:
-            self.learn_error = e
-            raise
-        for j, name in zip(self.head_idx, self.headline):
-            self.points.extend((f"live/pred/{name}", float(v), first_step + i) for i, v in enumerate(Y[:, j]))
+            self.fail(e)
+        finally:  # the points of every step learned, those of a chunk cut short by an error included
+            Y = np.asarray(self.learner.predictions[first_step:]).reshape(-1, len(self.learner.names))
+            for j, name in zip(self.head_idx, self.headline):
+                self.points.extend((f"live/pred/{name}", float(v), first_step + i) for i, v in enumerate(Y[:, j]))
         if self.learner.slow_steps > slow_before and not self._warned_slow:
             self._warned_slow = True
             log.warning("live: a learning step took %.1f ms, longer than the %.0f ms stream period: the learner "
-                        "falls behind, frames wait in the port buffer (none is dropped); %d slow step(s) so far",
-                        self.learner.max_step_s * 1e3, STREAM_PERIOD_S * 1e3, self.learner.slow_steps)
-        if learn_only:
-            return
-        if self.link.driving:
-            hazards = [c for c in _HAZARDS if c in frames]
-            bits = frames[hazards].to_numpy(dtype=bool)
-            if bits.any():
-                row = int(np.flatnonzero(bits.any(axis=1))[0])
-                hit = [c for c, b in zip(hazards, bits[row]) if b]
-                self.safety = f"safety stop: {', '.join(hit)} while driving (frame {first_step + row})"
-                return
-        if self.schedule is not None:
-            k = min(self.frames, len(self.schedule) - 1)
-            cmd = tuple(float(v) for v in self.schedule[k])
-            if cmd != self.command:
-                self.link.drive_direct(*cmd)
-                self.command = cmd
+                        "falls behind, frames wait in its queue (none is dropped; the safety checks do not wait); "
+                        "%d slow step(s) so far", self.learner.max_step_s * 1e3, STREAM_PERIOD_S * 1e3,
+                        self.learner.slow_steps)
 
-    # ----------------------------------------------------------------------------------------------- loop
-    def loop(self) -> str:
-        cfg = self.cfg
-        timeout = float(cfg.stream_timeout_s)
-        last_byte = time.monotonic()
-        self.t_stream = last_byte
-        while True:
-            now = time.monotonic()
-            if cfg.duration_s is not None and now - self.t_stream >= float(cfg.duration_s):
-                return f"duration_s={cfg.duration_s:g} reached"
-            data = self.link.read()
-            now = time.monotonic()
-            if data:
-                last_byte = now
-                self.take(data)
-                if self.safety:
-                    return self.safety
-            else:
-                limit = timeout if self.frames else max(timeout, 2.0)
-                if now - last_byte > limit:
-                    raise StreamSilent(f"port {self.link.port}: no data from the robot for {now - last_byte:.1f} s "
-                                       f"(stream_timeout_s={timeout:g}{'' if self.frames else ', before the first frame'}"
-                                       f"): the robot went silent (off, asleep, cable?)")
-            self.tick(now)
+    def tell_stopping(self) -> None:
+        r = self.reader
+        waiting = self.frames - self.learner.steps
+        log.info("live: %s: robot stopped; draining the port (until quiet for %g s)%s", r.reason, r.drain_s,
+                 f", then learning the {waiting} frames still queued" if waiting > 0 and self.error is None else "")
 
     def tick(self, now: float, force: bool = False) -> None:
         if force or now - self._last_progress >= float(self.cfg.progress_every_s):
@@ -311,6 +355,7 @@ class _Session:
                 "live/bad_checksum": c["bad_checksum"], "live/truncated": c["truncated"],
                 "live/bytes_outside_frames": c["bytes_outside_frames"], "live/bytes": self.capture.bytes,
                 "live/slow_steps": self.learner.slow_steps, "live/max_step_ms": self.learner.max_step_s * 1e3,
+                "live/backlog_frames": max(self.frames - self.learner.steps, 0) if self.error is None else 0,
                 "live/backlog_bytes": self.link.waiting() if not self.link.closed else 0}
 
     def progress(self, now: float) -> None:
@@ -322,6 +367,8 @@ class _Session:
                 f"{s['live/bytes_outside_frames']} bytes | {preds}")
         if self.learner.slow_steps:
             line += f" | {self.learner.slow_steps} steps > {STREAM_PERIOD_S * 1e3:.0f} ms"
+        if s["live/backlog_frames"]:
+            line += f" | {s['live/backlog_frames']} frames to learn"
         print(("\r" + line) if self._isatty else line, end="" if self._isatty else "\n", file=sys.stderr, flush=True)
 
     def flush_metrics(self, now: float) -> None:
@@ -329,24 +376,6 @@ class _Session:
         pts = self.points + [(k, float(v), step) for k, v in self.stats(now).items()]
         self.points = []
         self.sender.send(pts)
-
-    # ----------------------------------------------------------------------------------------------- stop
-    def stop_and_drain(self) -> list[str]:
-        problems = self.link.safe_stop() if not self.link.closed else []
-        quiet = float(self.cfg.drain_s)
-        deadline = time.monotonic() + max(2.0, 4 * quiet)
-        last = time.monotonic()
-        while not problems and time.monotonic() - last < quiet and time.monotonic() < deadline:
-            try:
-                data = self.link.read()
-            except LinkError as e:
-                problems.append(str(e))
-                break
-            if data:
-                last = time.monotonic()
-                self.take(data, learn_only=True)
-        self.take(b"", learn_only=True, final=True)
-        return problems
 
 
 def run_session(cfg) -> SessionEnd:
@@ -382,21 +411,29 @@ def run_session(cfg) -> SessionEnd:
             with tracker.run(run_name, tags) as run, CaptureWriter(out, meta) as capture:
                 session.run, session.capture, session.sender = run, capture, _MetricsSender(run)
                 end = _run(cfg, session, link, ids, sig, out)
-        except LinkError as e:
-            end.reason, end.exit_code, end.status = str(e), 1, "FAILED"
-        except KeyboardInterrupt:  # Ctrl-C during the set-up; in the loop it is a normal end
-            end.reason, end.exit_code, end.status = "stopped by Ctrl-C (SIGINT) during set-up", 130, "KILLED"
-        except SystemExit:
-            end.reason = f"stopped by {sig.received or 'SystemExit'}"
-            end.exit_code, end.status = 143 if sig.received == "SIGTERM" else 1, "KILLED"
-        except Exception as e:
-            end.reason, end.exit_code, end.status = f"error: {type(e).__name__}: {e}", 1, "FAILED"
-            log.exception("live: session failed")
+        except BaseException as e:
+            if session is not None and session.end is not None:
+                end = session.end  # the session ended, stopped the robot and saved; MLflow has its status
+            elif isinstance(e, LinkError):
+                end.reason, end.exit_code, end.status = str(e), 1, "FAILED"
+            elif isinstance(e, KeyboardInterrupt):  # only the set-up raises it: nothing was sent to the robot
+                end.reason, end.exit_code, end.status = "stopped by Ctrl-C (SIGINT) during set-up", 130, "KILLED"
+            elif isinstance(e, SystemExit):
+                end.reason = f"stopped by {sig.first or 'SystemExit'} during set-up"
+                end.exit_code, end.status = 143 if sig.first == "SIGTERM" else 1, "KILLED"
+            elif isinstance(e, Exception):
+                end.reason, end.exit_code, end.status = f"error: {type(e).__name__}: {e}", 1, "FAILED"
+                log.exception("live: session failed")
+            else:
+                raise
         finally:
             if link is not None:
+                if not link.stopped and link.sent:  # only if the reader could not (it always tries)
+                    link.safe_stop()
                 link.close()
     summary = session.summary if session is not None else {}
     end.summary = {**summary, "reason": end.reason, "status": end.status, "exit_code": end.exit_code,
+                   "signals": [list(x) for x in sig.received],
                    "mlflow_run_id": session.run.run_id if session is not None and session.run is not None else None,
                    "tracking_uri": tracker.uri if tracker is not None else None}
     if summary:
@@ -405,50 +442,140 @@ def run_session(cfg) -> SessionEnd:
 
 
 def _run(cfg, session: _Session, link: RobotLink, ids, sig: _Signals, out: Path) -> SessionEnd:
-    reason, code = "", 0
+    """The stream, the stop, the drain, the catch-up, the saving; then the end (raised again for MLflow's status)."""
+    reader = session.reader = StreamReader(
+        link, session.capture, session.parser, session.queue, ids, session.t0, session.schedule,
+        None if cfg.duration_s is None else float(cfg.duration_s), float(cfg.stream_timeout_s), float(cfg.drain_s))
+    sig.stream(session.on_signal)  # from here on a signal is recorded and handled, never raised
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(min(switch, _SWITCH_S))  # the reader gets the interpreter within ~1 ms of its data
     try:
-        link.start_stream(ids)
+        reader.start()
         try:
-            reason = session.loop()
-            code = 2 if session.safety else 0
-        except KeyboardInterrupt:
-            reason, code = "stopped by Ctrl-C (SIGINT)", 0
-    except BaseException as e:
-        reason = f"stopped by {sig.received}" if sig.received else f"{type(e).__name__}: {e}"
-        raise
+            session.consume()
+        except BaseException as e:  # a bug of the main thread: the reader still stops and drains
+            session.fail(e)
+            _join_reader(session)
+        reader.join()
     finally:
-        _finish(cfg, session, link, out, reason)
-    return SessionEnd(reason, code, "FINISHED", dict(session.summary))
+        sys.setswitchinterval(switch)
+    _finish(cfg, session, link, out)
+    end, error = _ending(session, sig)
+    session.end = end
+    session.summary.update(reason=end.reason, exit_code=end.exit_code, status=end.status)
+    try:
+        session.run.set_tags({"stop_reason": end.reason[:500]})
+    except Exception as e:
+        log.warning("live: MLflow: could not tag the run's stop reason (%s: %s)", type(e).__name__, e)
+    if error is not None:
+        raise error  # the run ends FAILED (KILLED for SIGTERM) with it; run_session returns ``session.end``
+    return end
 
 
-def _finish(cfg, session: _Session, link: RobotLink, out: Path, reason: str) -> None:
-    """The robot first: stop the motors, then collect what is still on its way; then save; then tell MLflow."""
-    problems = session.stop_and_drain()
+#: the interpreter's switch interval during the stream (default 5 ms): a learning step holding the interpreter
+#: would otherwise hold the reader for up to 5 ms at each of its system calls
+_SWITCH_S = 0.0005
+
+
+def _join_reader(session: _Session) -> None:
+    """Take what the reader still queues (not learned) until it has drained and ended."""
+    while True:
+        try:
+            if session.queue.get(timeout=0.1) is None:
+                return
+        except queue.Empty:
+            if not session.reader.is_alive():
+                return
+
+
+def _ending(session: _Session, sig: _Signals) -> tuple[SessionEnd, BaseException | None]:
+    """Why the session ended, its exit code and MLflow status, and the exception that sets that status."""
+    r = session.reader
+    if session.error is not None:
+        e = session.error
+        end, error = SessionEnd(f"error: {type(e).__name__}: {e}", 1, "FAILED"), e
+    elif r.error is not None:
+        end, error = SessionEnd(r.reason, 1, "FAILED"), r.error
+    elif r.cause == "safety":
+        end, error = SessionEnd(r.reason, 2, "FINISHED"), None
+    elif session.stop_signal == "SIGTERM":
+        end, error = SessionEnd(r.reason, 143, "KILLED"), SystemExit(143)
+    else:  # duration_s, Ctrl-C
+        end, error = SessionEnd(r.reason, 0, "FINISHED"), None
+    late = [name for name, phase in sig.received if phase == "clean-up"]
+    if late:
+        what = " and ".join(dict.fromkeys(late))
+        end.reason += (f"; then {what} during the clean-up, deferred until the motors were stopped and everything "
+                       f"was saved")
+        if "SIGTERM" in late and end.exit_code != 143:
+            end.exit_code, end.status, error = 143, "KILLED", SystemExit(143)
+    return end, error
+
+
+def _finish(cfg, session: _Session, link: RobotLink, out: Path) -> None:
+    """After the reader stopped the robot and drained the port, and every frame queued was learned: save; then
+    tell MLflow.  Each step is tried on its own: a failure is reported, it does not cost the others."""
+    r = session.reader
+    problems = list(r.problems)
+    if not link.stopped and not link.closed:  # the reader always stops the robot; this is the last resort
+        problems += link.safe_stop()
     now = time.monotonic()
-    session.tick(now, force=True)
+
+    def attempt(what: str, fn) -> bool:
+        try:
+            fn()
+            return True
+        except Exception as e:
+            problems.append(f"{what}: {type(e).__name__}: {e}")
+            log.error("live: could not %s (%s: %s)", what, type(e).__name__, e)
+            return False
+
+    attempt("show progress and queue the metrics", lambda: session.tick(now, force=True))
     if session._isatty:
         print(file=sys.stderr)
     preds = predictions_path(out)
-    session.learner.frame().to_parquet(preds, index=False)
     cfg_path = out.with_name(out.name + ".config.yaml")
-    cfg_path.write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    saved = [p for p, ok in ((preds, attempt("save the predictions",
+                                             lambda: session.learner.frame().to_parquet(preds, index=False))),
+                             (cfg_path, attempt("save the config",
+                                                lambda: cfg_path.write_text(OmegaConf.to_yaml(cfg, resolve=True)))))
+             if ok]
     session.capture.close()
     stats = session.stats(now)
-    session.summary = {"reason": reason, "frames": session.parser.counts["frames"], "steps": session.learner.steps,
+    hazard = r.hazard or {}
+
+    def since_t0(t):
+        return None if t is None else t - session.t0
+
+    def ms_after_hazard(t):
+        return None if t is None or not hazard else (t - hazard["read_at"]) * 1e3
+    session.summary = {"reason": r.reason, "frames": session.parser.counts["frames"], "steps": session.learner.steps,
                        "bytes": session.capture.bytes, **session.parser.counts,
                        "slow_steps": session.learner.slow_steps, "max_step_ms": session.learner.max_step_s * 1e3,
+                       "max_backlog_frames": session.max_backlog,
                        "capture": str(out), "sidecar": str(session.capture.sidecar), "predictions": str(preds),
                        "problems": problems, "last_commands": link.last_commands,
-                       "duration_s": now - session.t_stream}
+                       "duration_s": now - session.t_stream,
+                       # the stop: why (when the reason arose), Drive Direct 0 0 written to the port, and sent by it
+                       "stop_decided_at_s": since_t0(r.stop_decided_at), "stop_written_at_s": since_t0(
+                           link.stop_written_at), "stop_flushed_at_s": since_t0(link.stop_flushed_at),
+                       # a safety stop: the hazard frame, when the read holding it returned, and how long until the
+                       # stop was written (flushed: on a pty, until the virtual robot read it)
+                       "hazard_frame": hazard.get("frame"), "hazard_read_at_s": since_t0(hazard.get("read_at")),
+                       "hazard_to_stop_ms": ms_after_hazard(link.stop_written_at),
+                       "hazard_to_stop_flushed_ms": ms_after_hazard(link.stop_flushed_at)}
     run = session.run
     try:
         session.sender.close()
-        final = {k.replace("live/", "live/final_"): v for k, v in stats.items() if k != "live/backlog_bytes"}
+        final = {k.replace("live/", "live/final_"): v for k, v in stats.items()
+                 if k not in ("live/backlog_bytes", "live/backlog_frames")}
         final["live/duration_s"] = now - session.t_stream
+        if session.summary["hazard_to_stop_ms"] is not None:
+            final["live/hazard_to_stop_ms"] = session.summary["hazard_to_stop_ms"]
         run.log_metrics(final)
-        for p in (out, session.capture.sidecar, preds, cfg_path):
+        for p in (out, session.capture.sidecar, *saved):
             run.log_artifact(p)
-        run.set_tags({"stop_reason": reason[:500], "last_commands": "; ".join(link.last_commands)})
+        run.set_tags({"last_commands": "; ".join(link.last_commands)})  # stop_reason: by _run, once it is final
     except Exception as e:  # tracking trouble must not cost the capture: it is saved; say so
         problems.append(f"MLflow: could not log the live session ({type(e).__name__}: {e})")
         log.warning("live: %s", problems[-1])

@@ -20,10 +20,12 @@ length with a damaged id byte) and frames cut short (by the end of the capture o
 valid frame); the bytes outside accepted frames are counted too.
 
 Time comes either from a sidecar of host receive times (``<capture>.times.csv``: lines
-``byte_offset,t`` -- at host time ``t`` the bytes from ``byte_offset`` on had arrived; a frame
-gets the time of the chunk holding its last byte) or from the 15 ms stream period, counting the
-bytes between accepted frames as lost frames of the previous frame's length.  Frames the robot
-never sent cannot be seen without a sidecar.
+``byte_offset,t`` -- at host time ``t`` the bytes from ``byte_offset`` on had arrived, one line
+per read of the port) or from the 15 ms stream period, counting the bytes between accepted frames
+as lost frames of the previous frame's length.  With a sidecar, the last frame of a read gets the
+read's receive time and the earlier frames of that read are spread back from it at the stream
+period (:func:`times_from_sidecar`), so that a read holding a backlog of frames gives each frame a
+time of its own.  Frames the robot never sent cannot be seen without a sidecar.
 
 The sidecar may start with one comment line ``# metadata: {json}``, which the reader returns as
 file metadata (a real capture script need not write it).
@@ -362,14 +364,43 @@ def _read_sidecar(path: Path) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     return off, np.array(times, dtype=float), meta
 
 
-def times_from_sidecar(scan: ScanResult, offsets: np.ndarray, times: np.ndarray, source: str = "") -> np.ndarray:
-    """Each frame gets the host time of the chunk that holds its last byte."""
+def times_from_sidecar(scan: ScanResult, offsets: np.ndarray, times: np.ndarray, source: str = "",
+                       period: float = STREAM_PERIOD_S) -> np.ndarray:
+    """Frame times from the host receive times of the reads: unique and increasing where the reads' times are.
+
+    A frame is complete when the read holding its last byte has arrived, at that read's receive time ``T`` (the
+    sidecar line with the largest byte offset <= the frame's last byte).  The ``m`` frames completed by one read
+    (``k = 0 .. m-1``) left the robot one stream period ``P`` apart, the last one just before ``T``, so
+
+        t_k = T - (m - 1 - k) P.
+
+    Where that reaches back to or before the time ``T'`` of the previous read that completed frames (a read that
+    waited long, or a period longer than the robot's), the frames are spread evenly between the two reads instead:
+
+        t_k = T - (m - 1 - k) (T - T') / m,
+
+    so ``T' < t_0 < ... < t_{m-1} = T``.  The last frame of every read keeps the read's receive time; consecutive
+    reads with the same receive time count as one read.  (Where the receive times go backwards -- no capture
+    writer does that -- the frames of each read are spread back at ``P`` and the validator reports the step back.)
+    """
     last_byte = scan.starts + scan.lengths - 1
     chunk = np.searchsorted(offsets, last_byte, side="right") - 1
     if len(chunk) and chunk.min() < 0:
         raise LogFormatError(f"{source}: frame at byte {int(scan.starts[chunk < 0][0])} lies before the first "
                              f"sidecar byte offset {int(offsets[0]) if len(offsets) else 'none'}")
-    return times[chunk]
+    T = np.asarray(times, dtype=float)[chunk]
+    n = len(T)
+    if n == 0:
+        return T
+    first = np.flatnonzero(np.concatenate(([True], T[1:] != T[:-1])))  # the first frame of each read
+    m = np.diff(np.append(first, n))                                    # frames per read
+    read = np.repeat(np.arange(len(first)), m)                         # the read of each frame
+    before_last = (first + m - 1)[read] - np.arange(n)                 # m - 1 - k
+    Tr = T[first]
+    prev = np.concatenate(([-np.inf], Tr[:-1]))
+    even = (Tr - (m - 1) * period <= prev) & (Tr > prev)
+    step = np.where(even, (Tr - np.where(even, prev, 0.0)) / m, float(period))
+    return T - before_last * step[read]
 
 
 def read_oi(path: str | Path, robot: str | None = None, period: float = STREAM_PERIOD_S,
@@ -377,9 +408,10 @@ def read_oi(path: str | Path, robot: str | None = None, period: float = STREAM_P
     """Read a raw OI stream capture.
 
     Returns ``(table, metadata, counts)`` where counts are the parser's frame/rejection counts.
-    The table is *not yet validated*: times from a sidecar may repeat (several frames in one
-    read), which :mod:`transfer.logs.validate` handles by policy.  ``sidecar``: None = use
-    ``<capture>.times.csv`` when it exists, False = ignore it, or a path.
+    The table is *not yet validated* (:mod:`transfer.logs.validate` does that, by policy).  Times
+    from a sidecar are unique and increasing where the receive times are: the frames of one read are
+    spread back from its receive time at ``period`` (:func:`times_from_sidecar`).  ``sidecar``: None
+    = use ``<capture>.times.csv`` when it exists, False = ignore it, or a path.
     Raises :class:`LogFormatError` when no valid frame is found, or when less than
     :data:`MIN_FRAME_SHARE` of the bytes lie in valid frames (random bytes hold a chance frame now and then).
     """
@@ -406,8 +438,11 @@ def read_oi(path: str | Path, robot: str | None = None, period: float = STREAM_P
     side = sidecar_path(path) if sidecar in (None, True) else (Path(sidecar) if sidecar else None)
     if side is not None and side.exists():
         offsets, times, meta = _read_sidecar(side)
-        t = times_from_sidecar(scan, offsets, times, source=str(side))
+        t = times_from_sidecar(scan, offsets, times, source=str(side), period=period)
         time_source = f"sidecar {side.name}"
+        meta = {**meta, "oi_frame_times": f"receive time of the read holding the frame's last byte; the earlier "
+                                          f"frames of a read spread back from it at {period * 1000:g} ms (evenly "
+                                          f"down to the previous read where they would reach it)"}
     else:
         if sidecar not in (None, False):
             raise LogFormatError(f"{side}: sidecar of receive times not found")

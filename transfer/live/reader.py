@@ -1,0 +1,170 @@
+"""The port side of a live session, in a thread of its own: read, capture, parse, keep the robot safe, drive.
+
+:class:`StreamReader` never waits for learning.  Per read of the port it
+
+1. appends the bytes to the capture (``.oi`` + ``.times.csv``, flushed: a crash keeps them),
+2. parses them (:meth:`.parser.StreamParser.feed`, scan only: exactly the frames the offline reader finds),
+3. checks the hazard bits of every frame just parsed (:meth:`.parser.StreamParser.flags`, from the frames' bytes) --
+   bumps, wheel drops, cliffs, while driving -- and on the first one sends the safe stop itself
+   (:meth:`.link.RobotLink.safe_stop`: Drive Direct 0 0, then Stop),
+4. hands the frames to the learner through a queue (the parser's chunks, decoded to table rows by the learner's
+   thread; never dropped), and
+5. sends the behaviour's wheel command for the frame count, if it changed.
+
+So the time from a hazard frame's arrival to the stop is one read's work (capture, scan, check: well under a
+millisecond of interpreter time), whatever the learner's backlog.  It ends the stream itself when ``duration_s`` is reached, at a hazard, when the robot goes silent
+(:class:`StreamSilent`) or the port fails (:class:`.link.LinkError`), or when :attr:`StreamReader.stop_request` is
+set (a signal, a learning error).  Whatever ends it, it stops the robot first, then reads the port until it is quiet
+(``drain_s``: the frames already on their way go to the capture and the learner), then puts ``None`` on the queue.
+"""
+from __future__ import annotations
+
+import queue
+import threading
+import time
+
+import numpy as np
+
+from .capture import CaptureWriter
+from .link import LinkError, RobotLink
+from .parser import Chunk, StreamParser
+
+__all__ = ["StreamReader", "StreamSilent", "HAZARDS"]
+
+#: Bits of packets 7 (bumps, wheel drops) and 9-12 (cliffs) that stop a driving robot.
+HAZARDS = ("bump_left", "bump_right", "wheel_drop_left", "wheel_drop_right", "wheel_drop_caster", "cliff_left",
+           "cliff_front_left", "cliff_front_right", "cliff_right")
+
+
+class StreamSilent(LinkError):
+    """No byte from the robot for longer than the stream timeout."""
+
+
+class StreamReader(threading.Thread):
+    """Reads the port from Start to the end of the drain; see the module docstring.
+
+    After it has finished (``join``): :attr:`cause` is why the stream ended (``duration``, ``safety``, ``request``,
+    ``error``), :attr:`reason` says it in words, :attr:`error` is the exception that ended it (the port, silence, a
+    bug) or None, :attr:`problems` what failed while stopping, :attr:`hazard` the safety stop's frame, bits and the
+    time its read returned.  All times are ``time.monotonic()`` values."""
+
+    def __init__(self, link: RobotLink, capture: CaptureWriter, parser: StreamParser, frames: queue.Queue,
+                 packet_ids: list[int], t0: float, schedule: np.ndarray | None = None,
+                 duration_s: float | None = None, stream_timeout_s: float = 1.0, drain_s: float = 0.3):
+        super().__init__(name="live-reader", daemon=True)
+        self.link, self.capture, self.parser, self.frames_out = link, capture, parser, frames
+        self.packet_ids = list(packet_ids)
+        self.t0 = t0  # the session's clock origin: the sidecar's times are seconds since t0
+        self.schedule = schedule
+        self.duration_s = duration_s
+        self.stream_timeout_s = float(stream_timeout_s)
+        self.drain_s = float(drain_s)
+        self.stop_request: str | None = None  # set by another thread (a plain attribute: safe from a signal handler)
+        self.frames = 0  # frames parsed (and queued)
+        self.command = (0.0, 0.0)
+        self.t_stream = t0  # when the stream was started (duration_s counts from here)
+        self.cause: str | None = None
+        self.reason = ""
+        self.error: BaseException | None = None
+        self.problems: list[str] = []
+        self.hazard: dict | None = None
+        self.stop_decided_at: float | None = None  # when the reason to stop arose
+        self.draining = threading.Event()  # set once the stop has been sent and the drain begins
+
+    # -------------------------------------------------------------------------------------------------- thread
+    def run(self) -> None:
+        try:
+            self.link.start_stream(self.packet_ids)
+            self.t_stream = time.monotonic()
+            self._stream()
+        except BaseException as e:  # the port, silence, or a bug: the robot is stopped all the same
+            self._decide("error", str(e) if isinstance(e, LinkError) else f"error: {type(e).__name__}: {e}")
+            self.error = e
+        finally:
+            try:
+                self._stop_robot()
+                if not self.problems:
+                    self.draining.set()
+                    self._drain()
+                self._take(b"", time.monotonic(), final=True)
+            except BaseException as e:  # never leave the learner waiting
+                self.problems.append(f"after the stop: {type(e).__name__}: {e}")
+                if self.error is None:
+                    self.error = e
+            finally:
+                self.draining.set()
+                self.frames_out.put(None)
+
+    def _decide(self, cause: str, reason: str) -> None:
+        if self.cause is None:
+            self.cause, self.reason, self.stop_decided_at = cause, reason, time.monotonic()
+
+    def _stream(self) -> None:
+        last_byte = time.monotonic()
+        while True:
+            if self.stop_request is not None:
+                return self._decide("request", self.stop_request)
+            now = time.monotonic()
+            if self.duration_s is not None and now - self.t_stream >= float(self.duration_s):
+                return self._decide("duration", f"duration_s={self.duration_s:g} reached")
+            data = self.link.read()
+            now = time.monotonic()
+            if data:
+                last_byte = now
+                if self._take(data, now, live=True):
+                    return
+            else:
+                limit = self.stream_timeout_s if self.frames else max(self.stream_timeout_s, 2.0)
+                if now - last_byte > limit:
+                    raise StreamSilent(f"port {self.link.port}: no data from the robot for {now - last_byte:.1f} s "
+                                       f"(stream_timeout_s={self.stream_timeout_s:g}"
+                                       f"{'' if self.frames else ', before the first frame'}): the robot went silent "
+                                       f"(off, asleep, cable?)")
+
+    def _take(self, data: bytes, now: float, live: bool = False, final: bool = False) -> bool:
+        """One read: capture, parse, check, queue, drive.  True when a hazard stopped the robot."""
+        if data:
+            self.capture.write(data, now - self.t0)
+        chunk = self.parser.feed(data, final=final, decode=False)
+        if chunk.n_frames == 0:
+            return False
+        first = self.frames
+        self.frames += chunk.n_frames
+        stopped = live and self.link.driving and self._check(chunk, first, now)
+        self.frames_out.put(chunk)
+        if live and not stopped and self.schedule is not None:
+            k = min(self.frames, len(self.schedule) - 1)
+            cmd = tuple(float(v) for v in self.schedule[k])
+            if cmd != self.command and self.link.drive_direct(*cmd):
+                self.command = cmd
+        return stopped
+
+    def _check(self, chunk: Chunk, first: int, read_at: float) -> bool:
+        """The hazard bits of every frame of the read; at the first one, the safe stop, sent from here."""
+        bits = self.parser.flags(chunk, HAZARDS)
+        if not bits.any():
+            return False
+        row = int(np.flatnonzero(bits.any(axis=1))[0])
+        hit = [c for c, b in zip(HAZARDS, bits[row]) if b]
+        self._decide("safety", f"safety stop: {', '.join(hit)} while driving (frame {first + row})")
+        self._stop_robot()
+        self.hazard = {"frame": first + row, "bits": hit, "read_at": read_at}
+        return True
+
+    def _stop_robot(self) -> None:
+        if not self.link.stopped and not self.link.closed:
+            self.problems += self.link.safe_stop()
+
+    def _drain(self) -> None:
+        """Read until the port has been quiet for ``drain_s`` (at most ``max(2 s, 4 drain_s)``)."""
+        deadline = time.monotonic() + max(2.0, 4 * self.drain_s)
+        last = time.monotonic()
+        while time.monotonic() - last < self.drain_s and time.monotonic() < deadline:
+            try:
+                data = self.link.read()
+            except LinkError as e:
+                self.problems.append(str(e))
+                return
+            if data:
+                last = time.monotonic()
+                self._take(data, last)
