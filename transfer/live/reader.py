@@ -69,6 +69,7 @@ class StreamReader(threading.Thread):
         self.problems: list[str] = []
         self.hazard: dict | None = None
         self.stop_decided_at: float | None = None  # when the reason to stop arose
+        self.ended_at: float | None = None  # when the drain ended (the last byte was read)
         self.draining = threading.Event()  # set once the stop has been sent and the drain begins
 
     # -------------------------------------------------------------------------------------------------- thread
@@ -92,6 +93,7 @@ class StreamReader(threading.Thread):
                 if self.error is None:
                     self.error = e
             finally:
+                self.ended_at = time.monotonic()
                 self.draining.set()
                 self.frames_out.put(None)
 

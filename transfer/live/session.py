@@ -535,30 +535,34 @@ def _finish(cfg, session: _Session, link: RobotLink, out: Path) -> None:
         print(file=sys.stderr)
     preds = predictions_path(out)
     cfg_path = out.with_name(out.name + ".config.yaml")
-    saved = [p for p, ok in ((preds, attempt("save the predictions",
-                                             lambda: session.learner.frame().to_parquet(preds, index=False))),
-                             (cfg_path, attempt("save the config",
-                                                lambda: cfg_path.write_text(OmegaConf.to_yaml(cfg, resolve=True)))))
-             if ok]
+    saved = []
+    if attempt("save the predictions", lambda: session.learner.frame().to_parquet(preds, index=False)):
+        saved.append(preds)
+    if attempt("save the config", lambda: cfg_path.write_text(OmegaConf.to_yaml(cfg, resolve=True))):
+        saved.append(cfg_path)
     session.capture.close()
     stats = session.stats(now)
     hazard = r.hazard or {}
+    ended = r.ended_at or now
 
     def since_t0(t):
         return None if t is None else t - session.t0
 
     def ms_after_hazard(t):
         return None if t is None or not hazard else (t - hazard["read_at"]) * 1e3
+
     session.summary = {"reason": r.reason, "frames": session.parser.counts["frames"], "steps": session.learner.steps,
                        "bytes": session.capture.bytes, **session.parser.counts,
                        "slow_steps": session.learner.slow_steps, "max_step_ms": session.learner.max_step_s * 1e3,
                        "max_backlog_frames": session.max_backlog,
                        "capture": str(out), "sidecar": str(session.capture.sidecar), "predictions": str(preds),
                        "problems": problems, "last_commands": link.last_commands,
-                       "duration_s": now - session.t_stream,
+                       "duration_s": ended - session.t_stream,  # the stream: from Stream to the end of the drain
+                       "learning_done_s": now - ended,  # then, the learning still to do
                        # the stop: why (when the reason arose), Drive Direct 0 0 written to the port, and sent by it
-                       "stop_decided_at_s": since_t0(r.stop_decided_at), "stop_written_at_s": since_t0(
-                           link.stop_written_at), "stop_flushed_at_s": since_t0(link.stop_flushed_at),
+                       "stop_decided_at_s": since_t0(r.stop_decided_at),
+                       "stop_written_at_s": since_t0(link.stop_written_at),
+                       "stop_flushed_at_s": since_t0(link.stop_flushed_at),
                        # a safety stop: the hazard frame, when the read holding it returned, and how long until the
                        # stop was written (flushed: on a pty, until the virtual robot read it)
                        "hazard_frame": hazard.get("frame"), "hazard_read_at_s": since_t0(hazard.get("read_at")),
@@ -569,7 +573,7 @@ def _finish(cfg, session: _Session, link: RobotLink, out: Path) -> None:
         session.sender.close()
         final = {k.replace("live/", "live/final_"): v for k, v in stats.items()
                  if k not in ("live/backlog_bytes", "live/backlog_frames")}
-        final["live/duration_s"] = now - session.t_stream
+        final["live/duration_s"] = session.summary["duration_s"]
         if session.summary["hazard_to_stop_ms"] is not None:
             final["live/hazard_to_stop_ms"] = session.summary["hazard_to_stop_ms"]
         run.log_metrics(final)
