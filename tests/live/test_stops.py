@@ -214,3 +214,33 @@ def test_a_live_capture_converts_with_the_default_policy(virtual_create, live_cf
     np.testing.assert_array_equal(t[last_of_read], received[read_of[last_of_read]])
     assert (t <= received[read_of]).all()
     assert hashlib.sha256(side.read_bytes()).hexdigest() == before  # the sidecar is read, never rewritten
+
+
+def test_ctrl_c_ends_the_stream_and_a_second_one_during_the_clean_up_is_deferred(virtual_create, live_cfg):
+    """In-process (the handlers are the session's): a SIGINT during the stream stops it (0, FINISHED); a second one,
+    sent once the robot is stopped and the port drains, changes nothing but the message."""
+    import os
+    import threading
+
+    vc = virtual_create("realtime=true")
+    cfg = live_cfg("experiment=lightbump_transfer", "adviser=none", f"port={vc.port}", "duration_s=30",
+                   "drain_s=1.0")
+
+    def interrupt():
+        wait_for(lambda: Path(cfg.out).exists() and Path(cfg.out).stat().st_size > 21 * 30, 180, "frames")
+        os.kill(os.getpid(), signal.SIGINT)
+        wait_for(lambda: _received_stop(vc), 10, "the stop")
+        os.kill(os.getpid(), signal.SIGINT)
+
+    t = threading.Thread(target=interrupt, daemon=True)
+    t.start()
+    end = run_session(cfg)
+    t.join(10)
+    stats = vc.stop()
+    s = end.summary
+    assert (end.exit_code, end.status, run_status(end)) == (0, "FINISHED", "FINISHED"), end.reason
+    assert end.reason == ("stopped by Ctrl-C (SIGINT); then SIGINT during the clean-up, deferred until the motors "
+                          "were stopped and everything was saved")
+    assert s["signals"] == [["SIGINT", "stream"], ["SIGINT", "clean-up"]]
+    assert commands_tail(vc) == STOP_TAIL
+    assert s["frames"] == s["steps"] == stats["frames_sent"] == len(pd.read_parquet(predictions_path(s["capture"])))

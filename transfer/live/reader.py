@@ -19,6 +19,7 @@ set (a signal, a learning error).  Whatever ends it, it stops the robot first, t
 """
 from __future__ import annotations
 
+import logging
 import queue
 import threading
 import time
@@ -30,6 +31,8 @@ from .link import LinkError, RobotLink
 from .parser import Chunk, StreamParser
 
 __all__ = ["StreamReader", "StreamSilent", "HAZARDS"]
+
+log = logging.getLogger(__name__)
 
 #: Bits of packets 7 (bumps, wheel drops) and 9-12 (cliffs) that stop a driving robot.
 HAZARDS = ("bump_left", "bump_right", "wheel_drop_left", "wheel_drop_right", "wheel_drop_caster", "cliff_left",
@@ -81,6 +84,8 @@ class StreamReader(threading.Thread):
         except BaseException as e:  # the port, silence, or a bug: the robot is stopped all the same
             self._decide("error", str(e) if isinstance(e, LinkError) else f"error: {type(e).__name__}: {e}")
             self.error = e
+            if not isinstance(e, LinkError):
+                log.error("live: the reader failed; stopping the robot", exc_info=e)
         finally:
             try:
                 self._stop_robot()

@@ -231,8 +231,9 @@ class _MetricsSender:
 class _Session:
     """The main thread's side of the loop: learn the frames the reader queues, progress, metrics; the end."""
 
-    #: at most this many queued frames are learned in one call (one learning table: ~5x faster than frame by frame)
-    BATCH = 256
+    #: at most this many queued frames are learned in one call (one learning table: ~5x faster than frame by frame),
+    #: and no more than about BATCH_S seconds of learning (at the mean step time), so progress and metrics keep coming
+    BATCH, BATCH_S = 256, 0.5
 
     def __init__(self, cfg, link: RobotLink, learner: LiveLearner, headline, schedule):
         self.cfg, self.link, self.learner = cfg, link, learner
@@ -282,12 +283,14 @@ class _Session:
         done = False
         while not done:
             batch, n = [], 0
+            mean_step = self.learner.learn_s / self.learner.steps if self.learner.steps else 0.0
+            most = int(min(self.BATCH, max(1.0, self.BATCH_S / mean_step))) if mean_step > 0 else self.BATCH
             try:
                 item = self.queue.get(timeout=0.05)
                 while item is not None:
                     batch.append(item)
                     n += item.n_frames
-                    if n >= self.BATCH:
+                    if n >= most:
                         break
                     item = self.queue.get_nowait()
             except queue.Empty:
@@ -338,7 +341,7 @@ class _Session:
         r = self.reader
         waiting = self.frames - self.learner.steps
         log.info("live: %s: robot stopped; draining the port (until quiet for %g s)%s", r.reason, r.drain_s,
-                 f", then learning the {waiting} frames still queued" if waiting > 0 and self.error is None else "")
+                 f", then learning the {waiting} frame{'s' * (waiting != 1)} still queued" if waiting > 0 and self.error is None else "")
 
     def tick(self, now: float, force: bool = False) -> None:
         if force or now - self._last_progress >= float(self.cfg.progress_every_s):
