@@ -26,7 +26,7 @@ def message(end) -> str:
     return (f"live: {end.reason}. Received {s['frames']} frames ({s['bytes']} bytes; rejected {rejected}) in "
             f"{s['duration_s']:.1f} s, learned {s['steps']} steps (slowest {s['max_step_ms']:.2f} ms, "
             f"{s['slow_steps']} over the stream period)"
-            + (f"; the stop was sent {s['hazard_to_stop_ms']:.1f} ms after the hazard frame arrived"
+            + (f"; the stop was written {s['hazard_to_stop_ms']:.1f} ms after the hazard frame was read"
                if s.get("hazard_to_stop_ms") is not None else "")
             + f"; last commands sent: {', '.join(s['last_commands'])}"
             + (f" (problems: {'; '.join(s['problems'])})" if s["problems"] else "")
