@@ -69,6 +69,8 @@ class LearnerDef:
     step_size: str = "fixed"  # fixed | autostep (per-weight adaptive step sizes, transfer/learners/autostep.py)
     meta_rate: float = 0.01  # autostep: meta step size mu
     tau: float = 1e4  # autostep: time scale of the normaliser
+    algorithm: str = "td"  # td (on-policy TD(lambda)) | gtd (off-policy GTD(lambda), transfer/learners/gtd.py)
+    beta: float = 0.05  # gtd: step size of the secondary weights w (units of alpha; gtd.DEFAULT_BETA says why)
 
 
 @dataclass
@@ -295,14 +297,15 @@ class Topology:
                  "gvfs": [self.gvfs[j].name for j in self.layer_gvfs[i]]} for i, L in enumerate(self.layers)]
 
     def build_hordes(self) -> list:
-        """One learner per layer (a Horde, or the adaptive-step learner of ``learner.step_size``), zero weights."""
+        """One learner per layer (a Horde, the adaptive-step learner of ``learner.step_size``, or GTD(lambda) with
+        ``learner.algorithm=gtd``), zero weights."""
         out = []
         for li, members in enumerate(self.layer_gvfs):
             lr = self.layer_learners[li]
             out.append(make_learner(self.specs[li].n_features, np.array([self.gvfs[j].gamma for j in members]),
                                     lam=lr.lam, alpha=lr.alpha, trace=lr.trace, form=lr.form, dtype=np.dtype(lr.dtype),
                                     names=[self.gvfs[j].name for j in members], step_size=lr.step_size,
-                                    meta_rate=lr.meta_rate, tau=lr.tau))
+                                    meta_rate=lr.meta_rate, tau=lr.tau, algorithm=lr.algorithm, beta=lr.beta))
         return out
 
     def check_table(self, table: Mapping[str, np.ndarray]) -> int:

@@ -6,12 +6,15 @@ A reference for the vectorized ``Horde`` (tests compare the two on random stream
 ``PlainAutostepGVF`` / ``PlainAutostepHorde``: the same for ``AutostepHorde`` (autostep.py): equations (1)-(9) of its
 docstring, one GVF at a time and one weight at a time in plain Python loops, written from the equations, not from the
 vectorized code.
+
+``PlainGTDGVF`` / ``PlainGTDHorde``: the same for ``GTDHorde`` (gtd.py): off-policy GTD(lambda), equations (1)-(4) of its
+docstring with dense phi, e, theta and w, one GVF at a time.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PlainGVF", "PlainHorde", "PlainAutostepGVF", "PlainAutostepHorde"]
+__all__ = ["PlainGVF", "PlainHorde", "PlainAutostepGVF", "PlainAutostepHorde", "PlainGTDGVF", "PlainGTDHorde"]
 
 
 class PlainGVF:
@@ -132,3 +135,46 @@ class PlainAutostepHorde(PlainHorde):
     @property
     def step_sizes(self):
         return np.array([g.abar for g in self.gvfs])
+
+
+class PlainGTDGVF:
+    """One off-policy GVF by GTD(lambda) with importance sampling, dense vectors: equations (1)-(4) of gtd.py as
+    written there (Maei 2011; White 2015), with n_t = max(1, ||phi_t||_0) inside the trace and in the w update."""
+
+    def __init__(self, n_features, gamma, lam, alpha, beta, form="cumulative"):
+        self.theta = np.zeros(n_features)
+        self.w = np.zeros(n_features)
+        self.e = np.zeros(n_features)
+        self.gamma, self.lam, self.alpha, self.beta = float(gamma), float(lam), float(alpha), float(beta)
+        self.form = form
+
+    def update(self, phi, phi_next, c, rho):
+        g, l = self.gamma, self.lam
+        n_t = max(1.0, float(np.count_nonzero(phi)))
+        b = 1.0 if self.form == "cumulative" else 1.0 - g
+        delta = b * c + g * (self.theta @ phi_next) - self.theta @ phi  # (1)
+        self.e = rho * (g * l * self.e + phi / n_t)  # (2)
+        theta = self.theta + self.alpha * (delta * self.e - g * (1.0 - l) * (self.e @ self.w) * phi_next)  # (3)
+        self.w = self.w + self.beta * (delta * self.e - (self.w @ phi) * phi / n_t)  # (4), with w_t
+        self.theta = theta
+        return delta
+
+
+class PlainGTDHorde(PlainHorde):
+    """A list of PlainGTDGVFs with GTDHorde's update signature (rho per GVF)."""
+
+    def __init__(self, n_features, gamma, lam, alpha, beta, form="cumulative"):
+        n = len(gamma)
+        b = [np.broadcast_to(x, (n,)) for x in (lam, alpha, beta)]
+        self.n_features = n_features
+        self.gvfs = [PlainGTDGVF(n_features, gamma[k], b[0][k], b[1][k], b[2][k], form) for k in range(n)]
+
+    def update(self, active_t, active_tp1, cumulant_tp1, rho_t=None):
+        phi = PlainGVF.dense(active_t, self.n_features)
+        phi_next = PlainGVF.dense(active_tp1, self.n_features)
+        rho = np.ones(len(self.gvfs)) if rho_t is None else np.broadcast_to(rho_t, (len(self.gvfs),))
+        return np.array([g.update(phi, phi_next, c, r) for g, c, r in zip(self.gvfs, cumulant_tp1, rho)])
+
+    @property
+    def secondary_weights(self):
+        return np.stack([g.w for g in self.gvfs])
