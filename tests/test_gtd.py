@@ -163,6 +163,91 @@ def _behaviour_stream(nxt, mu0, T, seed):
     return S, rho
 
 
+
+# A binary off-policy counterexample (constructed for this test by a small hill-climbing search over MDPs with
+# 2-5 states, binary features and a coin-flip behaviour; none of the ~10^5 candidates with the same number of
+# active features in every state was both unstable for TD and well-conditioned for GTD, this one is both).
+# Three states, two binary features, the feature 0 shared by B and X and the feature 1 by B and Y:
+#     B = {0, 1},  X = {0},  Y = {1}
+# Action "go" (the target policy always takes it): B -> B, X -> Y, Y -> B.  Action "reset": every state -> X.
+# The behaviour tosses a fair coin in every state, so rho_t = 2 for "go" and 0 for "reset".  Cumulant: 1 on
+# entering Y.  gamma = 0.9.  As in the "theta -> 2 theta" example (Sutton & Barto 2018, Sec. 11.2), B's value is the
+# sum of the weights that X and Y learn separately; under pi the process stays in B, which the behaviour rarely sees.
+CX_FEATS = [[0, 1], [0], [1]]
+CX_NEXT = [[0, 1], [2, 1], [0, 1]]  # [go, reset]
+CX_MU0 = [0.5, 0.5, 0.5]  # mu(go | s)
+CX_R = np.array([0.0, 0.0, 1.0])  # cumulant on entering s'
+CX_GAMMA = 0.9
+
+
+def _cx_matrices(lam):
+    """The expected update of off-policy TD(lambda) with this module's step sizes, theta += alpha (A theta + b):
+    A = Phi^T D_mu N^-1 (I - gamma lambda P_pi)^-1 (gamma P_pi - I) Phi,  b = Phi^T D_mu N^-1 (I - gamma lambda
+    P_pi)^-1 r_pi, with N = diag(||phi(s)||_0) (the 1/n_t of Eqs. 2 and 4: an interest 1/||phi(s)||_0 per state,
+    see gtd.py; without it, Phi^T D_mu (gamma P_pi - I) Phi is unstable too), r_pi = P_pi r, and
+    C = Phi^T D_mu N^-1 Phi.  The minimum-MSPBE solution (the TD fixed point) is theta* = -A^-1 b."""
+    Phi, P_pi, _, d = _mdp(CX_FEATS, CX_NEXT, CX_MU0, 2)
+    DN = np.diag(d / Phi.sum(axis=1))
+    M = np.linalg.inv(np.eye(3) - CX_GAMMA * lam * P_pi)
+    A = Phi.T @ DN @ M @ (CX_GAMMA * P_pi - np.eye(3)) @ Phi
+    b = Phi.T @ DN @ M @ P_pi @ CX_R
+    return A, b, Phi.T @ DN @ Phi, Phi, P_pi, d
+
+
+def test_off_policy_td_diverges_and_gtd_converges_on_a_binary_counterexample():
+    lams = np.array([0.0, 0.3])
+    thetas = []
+    for lam in lams:
+        A, b, C, Phi, P_pi, d = _cx_matrices(lam)
+        # the divergence condition: an eigenvalue of A with positive real part (expected TD diverges for any alpha > 0)
+        assert np.linalg.eigvals(A).real.max() > 0.1, np.linalg.eigvals(A)
+        thetas.append(-np.linalg.solve(A, b))
+    Phi, P_pi, _, d = _mdp(CX_FEATS, CX_NEXT, CX_MU0, 2)
+    assert np.linalg.eigvals(Phi.T @ np.diag(d) @ (CX_GAMMA * P_pi - np.eye(3)) @ Phi).real.max() > 0.05  # unnormalised
+    theta_star = np.stack(thetas)  # [[-0.254, -1.441], [-0.416, -1.609]]
+    T = 20_000
+    S, rho = _behaviour_stream(CX_NEXT, CX_MU0, T, seed=0)
+    feats = [np.array(f) for f in CX_FEATS]
+    # off-policy TD(lambda) (beta = 0: w stays 0) leaves every bound; beta = 0.01 (beta / alpha = 0.1) too
+    for beta, within in ((0.0, 3000), (0.01, 10_000)):
+        td = GTDHorde(2, np.full(2, CX_GAMMA), lams, alpha=0.1, beta=beta)
+        t = 0
+        with pytest.raises((AssertionError, DivergenceError)):
+            for t in range(within):
+                td.update(feats[S[t]], feats[S[t + 1]], np.full(2, CX_R[S[t + 1]]), rho[t])
+                assert t % 50 or np.abs(td.weights).max() < 1e6
+    # GTD(lambda) with the default beta / alpha = 1/2 converges to theta*: the mean of theta over the second half
+    # within 5% of max |theta*| (measured over seeds 0-2: 0.1% to 1.6%), the last theta within 15% (1.8% to 9.9%)
+    h = GTDHorde(2, np.full(2, CX_GAMMA), lams, alpha=0.1, beta=0.05)
+    total, count = np.zeros((2, 2)), 0
+    for t in range(T):
+        h.update(feats[S[t]], feats[S[t + 1]], np.full(2, CX_R[S[t + 1]]), rho[t])
+        if t >= T // 2 and t % 5 == 0:
+            total += h.weights
+            count += 1
+    scale = np.abs(theta_star).max(axis=1)
+    err_mean = np.abs(total / count - theta_star).max(axis=1) / scale
+    err_last = np.abs(h.weights - theta_star).max(axis=1) / scale
+    assert np.all(err_mean < 0.05), (err_mean, total / count, theta_star)
+    assert np.all(err_last < 0.15), (err_last, h.weights, theta_star)
+
+
+def test_expected_gtd_update_is_stable_for_the_default_beta():
+    """The expected TDC update of (theta, w) on the counterexample, d/dt (theta, w) = alpha [[A, -B], [eta A, -eta C]]
+    (theta, w) + const with B = gamma Phi^T P_pi^T D_mu N^-1 Phi and eta = beta / alpha (Sutton et al. 2009; Maei
+    2011): unstable for eta = 0.1 (beta = 0.01 at alpha = 0.1), stable from eta = 1/4, fastest near eta = 1/2: the
+    reason for DEFAULT_BETA = 0.05 (at the default alpha 0.1)."""
+    from transfer.learners.gtd import DEFAULT_BETA
+
+    A, _, C, Phi, P_pi, d = _cx_matrices(0.0)
+    B = CX_GAMMA * Phi.T @ P_pi.T @ np.diag(d / Phi.sum(axis=1)) @ Phi
+    rate = {eta: np.linalg.eigvals(np.block([[A, -B], [eta * A, -eta * C]])).real.max()
+            for eta in (0.1, 0.25, 0.5, 1.0, 2.0)}
+    assert rate[0.1] > 0 and all(rate[e] < 0 for e in (0.25, 0.5, 1.0, 2.0)), rate
+    assert rate[0.5] == min(rate.values()), rate
+    assert DEFAULT_BETA == 0.05
+
+
 TABULAR_NEXT = [[1, 4], [2, 4], [3, 3], [4, 1], [5, 0], [0, 2]]  # action 0: around the ring; action 1: elsewhere
 TABULAR_PI0 = np.array([1.0, 0.9, 0.2, 1.0, 0.5, 0.0])  # pi(action 0 | s): deterministic in states 0, 3 and 5
 TABULAR_R = np.array([-0.55, -0.78, 0.75, 1.63, 0.27, -1.23])  # cumulant on entering s'
@@ -174,7 +259,7 @@ def test_tabular_off_policy_values_converge_to_v_pi(form):
     (and takes the behaviour's action with probability 0 in three states, so rho_t = 0 happens): GTD(lambda)
     converges to v_pi = (I - gamma P_pi)^-1 P_pi r (times 1 - gamma in the instantaneous form), for lambda = 0 and
     0.5.  Tolerance: the mean of theta over the second half of 40,000 steps within 5% of max |v_pi| (measured: 0.5%
-    to 1.7%); the last theta within 10%."""
+    to 1.7%); the last theta within 10% (measured: 2.0% to 2.2%)."""
     n, gamma = 6, 0.9
     P_pi = np.zeros((n, n))
     for s in range(n):

@@ -54,22 +54,28 @@ theta = W + a P, w = U + a Q with running sums P, Q of the deferred delta e upda
     (per GVF) maintained at the rows of A_t only, since only they change (O(n_gvf x n_active)); then W[A_{t+1}] -=
     alpha gamma (1 - lambda) (e_t^T w_t), a row update on the active features of phi_{t+1}.
   * (4), the decay: U[A_t] -= beta (w_t^T phi_t) / n_t, and a^T U -= (sum_{A_t} a) beta (w_t^T phi_t) / n_t.
-Where the cost is not O(n_gvf x n_active), and why it is amortised:
-  * Epoch move ("rescale"), when S_t would leave [1/R, R] (R = 1e4 for float64, 16 for float32, as the Horde's
-    limit; S shrinks by gamma lambda every step and grows when rho > 1): W += a P, U += a Q, a *= S, P = Q = 0,
-    S = 1 and a^T a, a^T U recomputed, which is a scan of the n_features entries of a plus O(n_gvf) per nonzero a_j:
-    O(n_features + n_gvf x |supp a|), once per epoch, and an epoch lasts ln R / |mean ln(rho gamma lambda)| steps
-    (920 at gamma lambda = 0.99, rho = 1), as in the Horde.
-  * rho_t = 0 (the behaviour took an action the target policy never takes): e_t = 0 exactly, so the trace is reset:
-    the same fold with a = 0.  Its O(n_gvf x |supp a|) part pays for the rows bumped since the last reset, each
-    folded once (at most n_active new rows per step), so it adds at most one pass over the active rows per step on
-    average; the O(n_features) scan of a is skipped when a is already zero (consecutive zeros).
+Where the cost is not O(n_gvf x n_active), and why it is amortised.  Both cases below are a "fold" of one group:
+W += a P, U += a Q, a *= S (or 0), P = Q = 0, S = 1, and a^T a, a^T U recomputed.  theta and w are unchanged.  A
+fold scans the n_features entries of a (skipped when a = 0) and costs O(n_gvf) per nonzero a_j; a_j is nonzero
+only at the rows bumped since the group's last reset, so |supp a| <= min(n_features, n_active x steps since then).
+  * Epoch move ("rescale", as in the Horde): when the values S took since the epoch began (1 included) would span
+    more than R (max S / min S > R; R = 1e4 for float64, 16 for float32, the Horde's limit, which bounds the
+    round-off of the scaled representation), the fold keeps the trace (a *= S).  S shrinks by gamma lambda every step
+    and grows when rho_t gamma lambda > 1, so an epoch lasts at least ln R / max_t |ln(rho_t gamma lambda)| steps
+    (916 steps on-policy at gamma lambda = 0.99, exactly the Horde's epoch): O(n_features + n_gvf x |supp a|) once
+    per epoch.
+  * rho_t = 0 (the behaviour took an action the target policy never takes): e_t = rho_t (...) = 0 exactly, so the
+    trace is reset, a fold with a = 0.  It costs O(n_gvf) per row bumped since the last reset, at most the cost of
+    the bumps it undoes: on average at most one more pass over the active rows per step (plus the O(n_features)
+    scan, skipped on consecutive zeros).
   * Groups with gamma lambda = 0 (TDC, or gamma = 0) keep e_t = rho_t phi_t / n_t implicit and update theta and w
-    directly at A_t and A_{t+1}.
+    directly at A_t and A_{t+1} (no fold).
 Round-off: the representation reorders floating-point operations only (nothing is truncated); errors grow with R.
-All groups step in one numba kernel (``_gtd_step``), one fused pass over the rows of A_t (W and U), one over the
-rows of A_{t+1} (W), one over the rows of A_t (U); the Horde makes three passes over W's rows, so expect GTD to be
-1.5-2.5x slower than the Horde (benchmarks/gtd.py measures it).
+All groups step in one numba kernel (``_gtd_step``): one fused pass over the rows of A_t (read and write W and U),
+one over the rows of A_{t+1} (read and write W), one over the rows of A_t (read and write U): four row-passes that
+write, against the Horde's three passes over W's rows of which one writes.  Where a step is bound by memory traffic
+(the nexting scale) GTD is therefore a few times slower than the Horde; where Python overhead dominates (a dozen
+GVFs) the single kernel makes it as fast.  benchmarks/gtd.py measures both (README, "Benchmarks").
 """
 from __future__ import annotations
 
@@ -84,10 +90,13 @@ from .horde import _per_gvf, check_active, check_cumulant, check_finite, check_h
 
 __all__ = ["GTDHorde", "DEFAULT_BETA"]
 
-# beta of (4), in the units of alpha (normalised by ||phi_t||_0 the same way).  alpha / 10 at the default alpha 0.1:
-# small enough that on-policy (where TD(lambda) is sound) w stays near 0 and GTD tracks the Horde, large enough to
-# correct off-policy divergence (test_gtd.py: beta = 0.01 holds the binary counterexample that TD diverges on).
-DEFAULT_BETA = 0.01
+# beta of (4), normalised by ||phi_t||_0 as alpha is: beta / alpha = 1/2 at the default alpha = 0.1.  On the binary
+# counterexample of test_gtd.py (where off-policy TD diverges) the expected update of (theta, w) is unstable for
+# beta / alpha = 0.1, stable from 1/4 and fastest near 1/2.  Measured online there (alpha = 0.1, 20,000 steps, 3
+# seeds): beta = 0.01 and 0.02 diverge, 0.05 / 0.1 / 0.2 / 0.4 end 0.8-1.6% / 1.2-2.1% / 2.2-3.7% / 4.4-7.4% from
+# theta* (a larger beta makes w, hence theta, noisier); on a second, 5-state counterexample beta = 0.05 was also
+# the best of that grid.  On-policy w -> 0 and any beta > 0 is sound (TD(lambda) plus a zero-mean correction).
+DEFAULT_BETA = 0.05
 _WHO = "GTDHorde"
 
 
