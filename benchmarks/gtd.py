@@ -63,6 +63,11 @@ def run(make, active, cumulants, rho, n_steps: int) -> float:
     return rate
 
 
+def _relative(horde_over_gtd: float) -> str:
+    r = horde_over_gtd
+    return f"GTD {r:.2f}x slower than the Horde" if r >= 1 else f"GTD {1 / r:.2f}x faster than the Horde"
+
+
 def bench(name: str, spec, active, gamma, cumulants, block: int, n_steps: int, repeats: int) -> dict:
     n_gvf = gamma.size
     is_p = (np.arange(n_gvf) // block) % 2 == 0
@@ -85,8 +90,8 @@ def bench(name: str, spec, active, gamma, cumulants, block: int, n_steps: int, r
     best = {k: max(v) for k, v in runs.items()}
     ratio = best["horde"] / best["gtd"]
     print(f"  best of {repeats}: Horde {best['horde']:.1f} updates/s, GTD {best['gtd']:.1f} updates/s "
-          f"({ratio:.2f}x slower; on-policy GTD {best['gtd_on_policy']:.1f}/s, "
-          f"{best['horde'] / best['gtd_on_policy']:.2f}x)", flush=True)
+          f"({_relative(ratio)}); on-policy GTD {best['gtd_on_policy']:.1f} updates/s "
+          f"({_relative(best['horde'] / best['gtd_on_policy'])})", flush=True)
     return {"workload": name, "n_gvf": int(n_gvf), "n_features": nf, "n_active": spec.n_active, "steps": n_steps,
             "repeats": repeats, "dtype": "float64", "lam": LAM, "beta": BETA,
             "updates_per_s": {k: round(v, 1) for k, v in best.items()},

@@ -6,7 +6,7 @@ Sources.
        H. R. Maei & R. S. Sutton, "GQ(lambda): a general gradient algorithm for temporal-difference prediction
        learning with eligibility traces", AGI 2010 (with state values instead of action values).
   [W]  A. White, "Developing a predictive approach to knowledge", PhD thesis, University of Alberta, 2015, the
-       chapter on GTD(lambda) for GVFs; and RLPark's GTDLambda.java (Degris), which implements exactly
+       chapter on GTD(lambda) for GVFs; and RLPark's GTDLambda.java (T. Degris), which implements exactly
        e = rho (gamma lambda e + x_t), v += alpha_v (delta e - gamma (1 - lambda) (e.w) x_{t+1}),
        w += alpha_w (delta e - (w.x_t) x_t).
   [T]  R. S. Sutton, H. R. Maei, D. Precup, S. Bhatnagar, D. Silver, Cs. Szepesvari, E. Wiewiora, "Fast
@@ -35,8 +35,9 @@ alpha (e^T w) and beta (w^T phi) phi / n all carry one factor 1/n).  When n_t va
 in (4) is [M]'s GTD(lambda) with a state-dependent *interest* i(s) = 1 / ||phi(s)||_0 on every state's lambda-return
 error: the expected updates are those of the MSPBE weighted by d_mu(s) i(s), namely E[delta_t e_t] =
 Phi^T D_mu I (T^lambda_pi v - v), and E[(w^T phi_t) phi_t / n_t] = Phi^T D_mu I Phi w in (4), so w still estimates
-(Phi^T D_mu I Phi)^{-1} E[delta e] and (3) is still the gradient correction of that objective.  We checked the
-equations against RLPark's GTDLambda.java ([W]); we found nothing to correct in the team's reading.
+(Phi^T D_mu I Phi)^{-1} E[delta e] and, by [M]'s derivation with i(s) carried in the trace, (3) is the gradient
+correction of that objective.  [M] and [W] were not at hand when this was written: (2)-(4) were checked against
+RLPark's GTDLambda.java, quoted above, and we found nothing to correct in this reading.
 TDC [T] (lambda = 0, e_t = rho_t phi_t / n_t):  theta += alpha_t rho_t (delta phi_t - gamma (phi_t^T w) phi_{t+1}),
 w += beta_t (rho_t delta - phi_t^T w) phi_t, with alpha_t = alpha / n_t, beta_t = beta / n_t.
 
@@ -470,37 +471,46 @@ def _gtd_step(W, U, a, col, grp, empty, mark, A, B, c, rho, s, gl, span, coef, l
         grp[3, g] = lo
         da = r * s / Sn  # a_j += rho_t / (n_t S_t) on A_t, so that S_t a = e_t
         aag = grp[1, g]
-        for j in A:  # one pass: theta_t^T phi_t, w_t^T phi_t, the bump and its compensation, a^T U and a^T a
+        sa_old = 0.0
+        sa = 0.0
+        for j in A:  # a at A_t: the bump, a^T a, and sum_A a before and after
             aj = a[g, j]
             an = aj + da
+            a[g, j] = an
+            aag += an * an - aj * aj
+            sa_old += aj
+            sa += an
+        for j in A:  # one pass over W[A], U[A]: sum_A W, sum_A U, and the bump's compensation W -= da P, U -= da Q
             for k in range(k0, k1):
                 wj = W[j, k]
                 uj = U[j, k]
-                v_t[k] += wj + aj * P[k]
-                wphi[k] += uj + aj * Q[k]
+                v_t[k] += wj
+                wphi[k] += uj
                 W[j, k] = wj - da * P[k]
                 U[j, k] = uj - da * Q[k]
-                aU[k] += an * U[j, k] - aj * uj
-            a[g, j] = an
-            aag += an * an - aj * aj
+        for k in range(k0, k1):
+            # a^T U changes by sum_A [(a_j + da)(U_j - da Q) - a_j U_j] = da (sum_A U_j - Q sum_A (a_j + da))
+            aU[k] += da * (wphi[k] - sa * Q[k])
+            v_t[k] += sa_old * P[k]  # theta_t^T phi_t = sum_A (W_j + a_j P)
+            wphi[k] += sa_old * Q[k]  # w_t^T phi_t = sum_A (U_j + a_j Q)
         grp[0, g] = Sn
         grp[1, g] = aag
         empty[g] = False
         for k in range(k0, k1):
             ew[k] = Sn * (aU[k] + aag * Q[k])  # e_t^T w_t = S_t a^T (U + a Q)
+        sb = 0.0
+        for j in B:
+            sb += a[g, j]
         for j in B:  # theta_t^T phi_{t+1} (the bump left theta_t unchanged), and (3)'s correction on phi_{t+1}
-            aj = a[g, j]
             for k in range(k0, k1):
                 wj = W[j, k]
-                v_tp1[k] += wj + aj * P[k]
+                v_tp1[k] += wj
                 W[j, k] = wj - alpha[k] * corr[k] * ew[k]
         for k in range(k0, k1):
+            v_tp1[k] += sb * P[k]
             delta[k] = b[k] * c[k] + gamma[k] * v_tp1[k] - v_t[k]  # (1)
             P[k] += alpha[k] * delta[k] * Sn  # (3): theta += alpha delta_t e_t
             Q[k] += beta[k] * delta[k] * Sn  # (4): w += beta delta_t e_t
-        sa = 0.0
-        for j in A:
-            sa += a[g, j]
         for k in range(k0, k1):
             wphi[k] *= beta[k] * s  # beta (w_t^T phi_t) / n_t
             aU[k] -= sa * wphi[k]
