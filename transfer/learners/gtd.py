@@ -122,7 +122,8 @@ class GTDHorde:
         one policy for all GVFs.
 
     ``update`` assumes consecutive calls form one stream (``active_tp1`` of a call is ``active_t`` of the next);
-    call ``reset_traces()`` at the start of a new, unrelated stream.  Active index arrays must not repeat an index.
+    call ``reset_traces()`` at the start of a new, unrelated stream.  Active index arrays must not repeat an index
+    (a repeat is refused, before anything changes).
     """
 
     def __init__(self, n_features: int, gamma, lam=0.9, alpha=0.1, beta=DEFAULT_BETA, trace: str = "accumulating",
@@ -210,23 +211,18 @@ class GTDHorde:
         if r.shape != (self.n_gvf,):
             raise ValueError(f"{_WHO}: rho_t must be None, a scalar or have shape ({self.n_gvf},), got shape "
                              f"{np.shape(rho_t)}")
-        bad = ~(np.isfinite(r) & (r >= 0))
-        if np.any(bad):
-            i = int(np.flatnonzero(bad)[0])
+        code, i = _rho_per_group(r, self._order, self._span, self._rho_buf)
+        if code == 1:
             raise ValueError(f"{_WHO}: rho_t must be finite and >= 0 (a ratio pi(a|s) / mu(a|s)); GVF "
                              f"'{self.names[i]}' got {r[i]} at step {self.t}")
-        rc = r[self._order]
-        rg = rc[self._span[0]]
-        differ = rc != rg[self._group_of]
-        if np.any(differ):
-            k = int(np.flatnonzero(differ)[0])
-            g = self._group_of[k]
-            i, j = self._order[self._span[0, g]], self._order[k]
+        if code == 2:
+            g = self._group_of[np.flatnonzero(self._order == i)[0]]
+            first = self._order[self._span[0, g]]
             raise ValueError(f"{_WHO}: at step {self.t} rho_t differs within a trace group (target policy "
-                             f"'{self._group_policy[g]}', gamma*lambda = {self._gl[g]:g}): GVF '{self.names[i]}' "
-                             f"has {r[i]}, GVF '{self.names[j]}' has {r[j]}; GVFs about different target policies "
-                             f"need different names in `policies`")
-        return rg
+                             f"'{self._group_policy[g]}', gamma*lambda = {self._gl[g]:g}): GVF "
+                             f"'{self.names[first]}' has {r[first]}, GVF '{self.names[i]}' has {r[i]}; GVFs about "
+                             f"different target policies need different names in `policies`")
+        return self._rho_buf
 
     def _in_gvf_order(self, v: np.ndarray) -> np.ndarray:
         if self._identity:
@@ -373,6 +369,23 @@ def _first_duplicate(idx, mark):
     for j in idx:
         mark[j] = 0
     return dup
+
+
+@nb.njit(**_opts)
+def _rho_per_group(rho, order, span, out):
+    """Check rho (per GVF) and write one value per trace group into ``out``.  Returns (0, -1), or (1, i) when GVF i
+    has a negative or non-finite rho, or (2, i) when GVF i's rho differs from the first of its group's."""
+    for i in range(rho.shape[0]):
+        x = rho[i]
+        if not (x >= 0.0 and x < np.inf):
+            return 1, i
+    for g in range(span.shape[1]):
+        x = rho[order[span[0, g]]]
+        for k in range(span[0, g] + 1, span[1, g]):
+            if rho[order[k]] != x:
+                return 2, order[k]
+        out[g] = x
+    return 0, -1
 
 
 @nb.njit(**_opts)
