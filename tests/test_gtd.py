@@ -163,16 +163,17 @@ def _behaviour_stream(nxt, mu0, T, seed):
     return S, rho
 
 
-
-# A binary off-policy counterexample (constructed for this test by a small hill-climbing search over MDPs with
-# 2-5 states, binary features and a coin-flip behaviour; none of the ~10^5 candidates with the same number of
-# active features in every state was both unstable for TD and well-conditioned for GTD, this one is both).
+# A binary off-policy counterexample, found for this test by a small hill-climbing search over MDPs with 2-7 states,
+# 2-6 binary features, two actions and behaviour probabilities in {1/4, 1/2, 3/4}.  With the same number of active
+# features in every state, the instances where TD diverged were ill-conditioned for GTD (the smallest eigenvalue of
+# A^T C^-1 A was at most 0.0025; on one of them GTD was still 5-40% off after 60,000 steps), so this one lets
+# ||phi(s)||_0 vary (the smallest eigenvalue is 0.024 here).
 # Three states, two binary features, the feature 0 shared by B and X and the feature 1 by B and Y:
 #     B = {0, 1},  X = {0},  Y = {1}
 # Action "go" (the target policy always takes it): B -> B, X -> Y, Y -> B.  Action "reset": every state -> X.
 # The behaviour tosses a fair coin in every state, so rho_t = 2 for "go" and 0 for "reset".  Cumulant: 1 on
-# entering Y.  gamma = 0.9.  As in the "theta -> 2 theta" example (Sutton & Barto 2018, Sec. 11.2), B's value is the
-# sum of the weights that X and Y learn separately; under pi the process stays in B, which the behaviour rarely sees.
+# entering Y.  gamma = 0.9.  As in the "w -> 2w" example (Sutton & Barto 2018, Sec. 11.2), B's value is the sum of
+# the weights that X and Y also use; under pi the process stays in B, while the behaviour spends half its time in X.
 CX_FEATS = [[0, 1], [0], [1]]
 CX_NEXT = [[0, 1], [2, 1], [0, 1]]  # [go, reset]
 CX_MU0 = [0.5, 0.5, 0.5]  # mu(go | s)
@@ -198,7 +199,7 @@ def test_off_policy_td_diverges_and_gtd_converges_on_a_binary_counterexample():
     lams = np.array([0.0, 0.3])
     thetas = []
     for lam in lams:
-        A, b, C, Phi, P_pi, d = _cx_matrices(lam)
+        A, b = _cx_matrices(lam)[:2]
         # the divergence condition: an eigenvalue of A with positive real part (expected TD diverges for any alpha > 0)
         assert np.linalg.eigvals(A).real.max() > 0.1, np.linalg.eigvals(A)
         thetas.append(-np.linalg.solve(A, b))
@@ -211,7 +212,6 @@ def test_off_policy_td_diverges_and_gtd_converges_on_a_binary_counterexample():
     # off-policy TD(lambda) (beta = 0: w stays 0) leaves every bound; beta = 0.01 (beta / alpha = 0.1) too
     for beta, within in ((0.0, 3000), (0.01, 10_000)):
         td = GTDHorde(2, np.full(2, CX_GAMMA), lams, alpha=0.1, beta=beta)
-        t = 0
         with pytest.raises((AssertionError, DivergenceError)):
             for t in range(within):
                 td.update(feats[S[t]], feats[S[t + 1]], np.full(2, CX_R[S[t + 1]]), rho[t])

@@ -63,7 +63,7 @@ only at the rows bumped since the group's last reset, so |supp a| <= min(n_featu
     more than R (max S / min S > R; R = 1e4 for float64, 16 for float32, the Horde's limit, which bounds the
     round-off of the scaled representation), the fold keeps the trace (a *= S).  S shrinks by gamma lambda every step
     and grows when rho_t gamma lambda > 1, so an epoch lasts at least ln R / max_t |ln(rho_t gamma lambda)| steps
-    (916 steps on-policy at gamma lambda = 0.99, exactly the Horde's epoch): O(n_features + n_gvf x |supp a|) once
+    (about 920 steps on-policy at gamma lambda = 0.99, the Horde's epoch): O(n_features + n_gvf x |supp a|) once
     per epoch.
   * rho_t = 0 (the behaviour took an action the target policy never takes): e_t = rho_t (...) = 0 exactly, so the
     trace is reset, a fold with a = 0.  It costs O(n_gvf) per row bumped since the last reset, at most the cost of

@@ -7,8 +7,8 @@ A reference for the vectorized ``Horde`` (tests compare the two on random stream
 docstring, one GVF at a time and one weight at a time in plain Python loops, written from the equations, not from the
 vectorized code.
 
-``PlainGTDGVF`` / ``PlainGTDHorde``: the same for ``GTDHorde`` (gtd.py): off-policy GTD(lambda), equations (1)-(4) of its
-docstring with dense phi, e, theta and w, one GVF at a time.
+``PlainGTDGVF`` / ``PlainGTDHorde``: the same for ``GTDHorde`` (gtd.py): off-policy GTD(lambda), equations (1)-(4) of
+its docstring with dense phi, e, theta and w, one GVF at a time.
 """
 from __future__ import annotations
 
