@@ -50,6 +50,7 @@ mlflow-server: install
 bench: install
 	$(PY) benchmarks/horde.py --json runs/bench_horde.json
 	$(PY) benchmarks/autostep.py --json runs/bench_autostep.json
+	$(PY) benchmarks/gtd.py --json runs/bench_gtd.json
 	$(PY) benchmarks/sim.py --json runs/bench_sim.json
 	$(PY) benchmarks/live.py --json runs/bench_live.json
 

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from transfer.learners import AutostepHorde, Horde
+from transfer.learners.gtd import GTDHorde
 from transfer.learners.reference import PlainHorde
 
-LEARNERS = {"horde": Horde, "autostep": AutostepHorde}
+LEARNERS = {"horde": Horde, "autostep": AutostepHorde, "gtd": GTDHorde}
 
 
 @pytest.mark.parametrize("kind", sorted(LEARNERS))

@@ -384,11 +384,11 @@ def test_bad_inputs_are_refused_with_clear_errors():
         h.update(A, B, c, [0.0, 1.0, 2.0])
     with pytest.raises(IndexError, match="active_tp1 has an index outside"):
         h.update(A, np.array([4, 5]), c)
-    with pytest.raises(ValueError, match="active_t repeats feature index 1"):
+    with pytest.raises(ValueError, match="active_t repeats active feature index 1"):
         h.update(np.array([1, 0, 1]), B, c)
-    with pytest.raises(ValueError, match="active_tp1 repeats feature index 2"):
+    with pytest.raises(ValueError, match="active_tp1 repeats active feature index 2"):
         h.update(A, np.array([2, 2]), c)
-    with pytest.raises(ValueError, match="active repeats feature index 3"):
+    with pytest.raises(ValueError, match="active repeats active feature index 3"):
         h.predict(np.array([3, 3]))
     with pytest.raises(ValueError, match=r"cumulant_tp1 must have shape \(3,\)"):
         h.update(A, B, np.zeros(2))

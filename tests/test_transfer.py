@@ -25,8 +25,9 @@ def _build(cfg):
     inputs = transfer_inputs(cfg)
     log_table, _, path = load_real(cfg)
     table, ranges = question_table(log_table, inputs.questions, inputs.features, str(path))
-    advisers, _ = obtain_advisers(inputs, adviser_plan(cfg, inputs.arm), Tracker(cfg.tracking.uri, "t", enabled=False))
-    return table, advisers, arm_topology(inputs, list(table), ranges, advisers)
+    plan = adviser_plan(cfg, inputs.arm)
+    advisers, _ = obtain_advisers(inputs, plan, Tracker(cfg.tracking.uri, "t", enabled=False))
+    return table, advisers, arm_topology(inputs, list(table), ranges, advisers, plan.bank)
 
 
 def test_smoke_experiment_end_to_end(compose, tmp_path):

@@ -8,7 +8,13 @@ Every arm learns the same questions on the same real log with the same own featu
 * ``prior``: each real GVF adds the adviser's prediction of its question as a real-valued feature whose weight
   starts at 1 (``LayerDef.prior``): it starts where warm start starts, copying the adviser, and learns a correction on
   its own features; the weight learns too, so an adviser that is wrong on this robot can be overruled;
-* ``n_advisers``: how many advisers (``"ensemble_size"``: ``adviser.ensemble_size`` of them);
+* ``bank``: the advisers are a bank, one per scene hypothesis (``adviser.bank``), combined online by how well each
+  predicts the real stream (``transfer.mixture.Hedge``); the real GVFs take the bank's weighted prediction as their
+  prior (as ``prior`` does with one adviser);
+* ``scratch_member``: the real GVFs above learn beside GVFs learning from scratch, and the arm predicts their online
+  combination, with most prior weight on learning from scratch (the ``safe`` arm);
+* ``n_advisers``: how many advisers (``"ensemble_size"``: ``adviser.ensemble_size`` of them; ``"bank"``: one per
+  hypothesis of ``adviser.bank``);
 * ``sim_domain``: the simulator domain the advisers learn in: ``"sim"`` (``sim.domain``) or ``"ensemble"``
   (``ensemble_domain``, randomised per member).
 
@@ -33,6 +39,8 @@ class Arm:
     feeds_outputs: bool = False
     warm_start: bool = False
     prior: bool = False
+    bank: bool = False
+    scratch_member: bool = False
     n_advisers: Union[int, str] = 0
     sim_domain: Optional[str] = None  # "sim" | "ensemble" | None (no adviser)
 
@@ -48,6 +56,12 @@ ARMS = {a.name: a for a in (
         sim_domain="sim"),
     Arm("ensemble", "own features + the outputs of several advisers from differently randomised simulations",
         feeds_outputs=True, n_advisers="ensemble_size", sim_domain="ensemble"),
+    Arm("bank", "a bank of frozen advisers, one per scene hypothesis, weighted online by how well each predicts the "
+        "real stream; the real GVFs start from the bank's weighted prediction as a prior", prior=True, bank=True,
+        n_advisers="bank", sim_domain="sim"),
+    Arm("safe", "the bank arm beside learning from scratch, combined online with most prior weight on learning from "
+        "scratch: never much worse than from scratch, as fast as the bank when the bank is right", prior=True,
+        bank=True, scratch_member=True, n_advisers="bank", sim_domain="sim"),
 )}
 
 

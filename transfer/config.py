@@ -10,7 +10,7 @@ the config.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, List, Optional
+from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 
@@ -91,6 +91,32 @@ class PulsesConfig:
 
 
 @dataclass
+class CombineConfig:
+    """One online combination (transfer.mixture.Hedge): its learning rate on scale-free losses, which GVFs share a
+    weight per member (all | group | gvf), forgetting (half-life in steps; null: none), the targets' horizon (steps;
+    null: each GVF's timescale)."""
+
+    eta: float = 1.0
+    pool: str = "all"
+    half_life: Optional[float] = None
+    horizon: Optional[int] = None
+
+
+@dataclass
+class BankConfig:
+    """adviser=bank | safe: one adviser per scene hypothesis, the product of `scenes` (dotted sim settings -> values;
+    `*` for every item of a list, e.g. arena.walls.*.distance) and `arenas` (conf/sim/arena names; empty: the
+    experiment's arena), weighted online by `combine`; safe also learns from scratch beside it and combines the two
+    by `safe`, with prior weight `scratch_prior` on learning from scratch."""
+
+    scenes: Dict[str, List[float]] = field(default_factory=dict)
+    arenas: List[str] = field(default_factory=list)
+    combine: CombineConfig = field(default_factory=CombineConfig)
+    safe: CombineConfig = field(default_factory=CombineConfig)
+    scratch_prior: float = 0.99
+
+
+@dataclass
 class AdviserConfig:
     arm: str = "none"  # frozen | none | warm_start | ensemble
     uri: Optional[str] = None  # an existing adviser (folder, runs:/RUN/adviser, models:/NAME/VERSION); else trained
@@ -99,6 +125,7 @@ class AdviserConfig:
     register: bool = True  # register trained advisers in the MLflow model registry
     # the advisers' own learner (in simulation); the real GVFs' `learner` can be swept without retraining them
     learner: LearnerDef = field(default_factory=LearnerDef)
+    bank: BankConfig = field(default_factory=BankConfig)  # adviser=bank | safe
 
 
 @dataclass
@@ -209,7 +236,15 @@ def adviser_plan(cfg, arm=None):
 
     arm = arm or get_arm(cfg.adviser.arm)
     T, A = cfg.transfer, cfg.adviser
-    n = int(A.ensemble_size) if arm.n_advisers == "ensemble_size" else int(arm.n_advisers)
+    bank = None
+    if arm.bank:
+        from .sim2real.bank import BankPlan, Combine, hypotheses
+
+        B = OmegaConf.to_object(A.bank)
+        bank = BankPlan(hypotheses=hypotheses(B.scenes, B.arenas), combine=Combine(**vars(B.combine)),
+                        safe=Combine(**vars(B.safe)), scratch_prior=float(B.scratch_prior))
+    n = int(A.ensemble_size) if arm.n_advisers == "ensemble_size" else len(bank.hypotheses) \
+        if arm.n_advisers == "bank" else int(arm.n_advisers)
     sim, domain_name = None, ""
     if arm.sim_domain is not None and cfg.sim is not None:
         if arm.sim_domain == "ensemble" and cfg.ensemble_domain is None:
@@ -234,4 +269,4 @@ def adviser_plan(cfg, arm=None):
                        duration_s=float(T.sim_duration_s), variation=list(OmegaConf.to_object(T.session_variation)),
                        seed=int(cfg.seed), learner=OmegaConf.to_object(A.learner),
                        register_name=f"{T.setting}_adviser" if A.register else None, cache_dir=Path(cfg.paths.cache),
-                       calibration=calibration, progress=bool(cfg.progress))
+                       calibration=calibration, progress=bool(cfg.progress), bank=bank)

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["EPS_TAIL", "ideal_prediction", "valid_mask", "LearningCurve", "learning_curve", "nrmse", "steps_to_within",
+__all__ = ["EPS_TAIL", "ideal_prediction", "valid_mask", "LearningCurve", "learning_curve", "nrmse", "td_error_ratio",
+           "steps_to_within",
            "mean_ci", "paired_ratios",
            "summarize_curve"]
 
@@ -88,6 +89,25 @@ def learning_curve(pred, ideal, mask, window: int) -> LearningCurve:
     steps = np.minimum(np.arange(1, n + 1) * window, T)[keep] - 1
     nr = rmse / scale if scale > 0 else np.full_like(rmse, np.nan)
     return LearningCurve(steps=steps, rmse=rmse, nrmse=nr, scale=scale)
+
+
+def td_error_ratio(pred, cumulant, gamma: float, form: str = "cumulative", steps: int | None = None,
+                   width: float | None = None) -> float:
+    """How well a prediction stream fits the cumulant by its own TD errors, with no ideal (an online signal): the RMS
+    of delta_t = b c_{t+1} + gamma y_{t+1} - y_t (Eqs. 1-2; b = 1 or 1 - gamma) over the first ``steps`` transitions,
+    divided by b times ``width``, the width of the cumulant's range (default: its range over those steps).  A
+    prediction consistent with the cumulant scores near 0; one that is off by the whole range scores about 1 (a
+    constant prediction off by a share x of the range scores about x (1 - gamma) / b)."""
+    y, c = np.asarray(pred, float), np.asarray(cumulant, float)
+    if y.shape != c.shape or y.ndim != 1:
+        raise ValueError(f"td_error_ratio: pred and cumulant must be 1-D of one length, got {y.shape}, {c.shape}")
+    b = 1.0 if form == "cumulative" else 1.0 - gamma
+    k = y.size - 1 if steps is None else min(int(steps), y.size - 1)
+    if k < 1:
+        return float("nan")
+    delta = b * c[1:k + 1] + gamma * y[1:k + 1] - y[:k]
+    w = float(np.ptp(c[: k + 1])) if width is None else float(width)
+    return float(np.sqrt(np.mean(delta ** 2)) / (b * w)) if w > 0 else float("nan")
 
 
 def nrmse(pred, ideal, mask, start: int = 0, scale: float | None = None) -> float:

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_predictions", "plot_learning_curves"]
+__all__ = ["plot_predictions", "plot_learning_curves", "plot_weights"]
 
 
 def plot_predictions(path: Path, steps: np.ndarray, panels: Sequence[dict], title: str = "") -> Path:
@@ -51,5 +51,30 @@ def plot_learning_curves(path: Path, curves: Mapping[str, tuple], title: str = "
         ax.set_title(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_weights(path: Path, t_s: np.ndarray, W: np.ndarray, labels: Sequence[str], title: str = "",
+                 top: int = 6) -> Path:
+    """An online combination's weights over time (pool 0): the ``top`` members with the largest final or peak weight
+    drawn and named, the others in grey."""
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    w = W[:, :, 0]
+    order = np.argsort(-np.maximum(w.max(axis=0), w[-1]))
+    for i in order[::-1]:
+        named = i in order[:top]
+        ax.plot(t_s, w[:, i], lw=1.8 if named else 0.7, color=None if named else "0.75",
+                label=labels[i] if named else None)
+    ax.set_xlabel("s of the real log")
+    ax.set_ylabel("weight")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="center right")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

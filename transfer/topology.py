@@ -23,8 +23,8 @@ import numpy as np
 from .features import FeatureSpec, SignalRange
 from .learners import gamma_from_steps, make_learner
 
-__all__ = ["FeatureSignal", "FeaturesDef", "GroupDef", "LayerDef", "LearnerDef", "TopologyError", "Topology",
-           "TopologyResult", "OnlineRun", "gvf_name"]
+__all__ = ["FeatureSignal", "FeaturesDef", "GroupDef", "LayerDef", "LearnerDef", "MixtureDef", "TopologyError",
+           "Topology", "TopologyResult", "OnlineRun", "gvf_name"]
 
 
 class TopologyError(ValueError):
@@ -74,6 +74,21 @@ class LearnerDef:
 
 
 @dataclass
+class MixtureDef:
+    """A layer that combines, instead of learning: each of its GVFs is the exponentially weighted average
+    (``transfer.mixture.Hedge``) of the same GVF as predicted by several members -- outputs of earlier layers.
+    ``members[m][j]`` names member m's output for the layer's j-th GVF (in the layer's GVF order)."""
+
+    members: List[List[str]] = field(default_factory=list)
+    pool: str = "all"  # "all" | "group" | "gvf": which GVFs share one weight per member
+    eta: float = 1.0
+    prior: Optional[List[float]] = None  # prior weight per member (default uniform)
+    horizon: Optional[int] = None  # steps of the bootstrapped targets (None: each GVF's timescale)
+    half_life: Optional[float] = None  # steps; None: no forgetting
+    record_every: int = 10  # keep the weights every this many steps (TopologyResult.mixture_weights)
+
+
+@dataclass
 class LayerDef:
     name: str
     features: FeaturesDef = field(default_factory=FeaturesDef)
@@ -87,6 +102,8 @@ class LayerDef:
     # a weight that starts at `prior_weight` and learns by TD(lambda): y = w a + theta^T phi (see OnlineRun)
     prior: List[str] = field(default_factory=list)
     prior_weight: float = 1.0
+    # set for a combining layer (no features, no learner): its GVFs combine earlier outputs (MixtureDef)
+    mixture: Optional[MixtureDef] = None
 
 
 def gvf_name(group: str, steps: float) -> str:
@@ -113,8 +130,10 @@ class TopologyResult:
     names: list
     predictions: np.ndarray  # (T, n_gvf): y_t = theta_t^T phi_t, the prediction made at step t
     hordes: list
-    specs: list
+    specs: list  # per layer its FeatureSpec (None for a mixture layer)
     clipped: dict  # signal -> number of clipped inputs, per layer "layer/signal"
+    # per mixture layer name: (steps, weights (n_steps, n_members, n_pools)) every record_every steps
+    mixture_weights: dict = field(default_factory=dict)
 
 
 class _OfflineRows:
@@ -181,9 +200,10 @@ class Topology:
             if not L.groups:
                 raise TopologyError(f"topology: layer '{L.name}' has no groups")
             self.layer_learners.append(self._layer_learner(L))
-            self.specs.append(self._build_features(li, L, fd))
+            self.specs.append(None if L.mixture is not None else self._build_features(li, L, fd))
             self.layer_gvfs.append(self._build_gvfs(li, L))
             self._check_prior(li, L)
+            self._check_mixture(li, L)
         self.names = [g.name for g in self.gvfs]
 
     # -- construction -----------------------------------------------------------------------------------------
@@ -291,16 +311,68 @@ class Topology:
             if self._out_layer.get(name, li) >= li:
                 raise TopologyError(f"{where}: '{name}' is not an output of an earlier layer")
 
+    def _check_mixture(self, li: int, L: LayerDef) -> None:
+        M = L.mixture
+        if M is None:
+            return
+        where = f"topology: mixture layer '{L.name}'"
+        if L.prior:
+            raise TopologyError(f"{where}: a mixture layer takes no prior")
+        n = len(self.layer_gvfs[li])
+        if not M.members or any(len(m) != n for m in M.members):
+            raise TopologyError(f"{where}: members must list, per member, one earlier output per GVF of the layer "
+                                f"({n}), got {[len(m) for m in M.members]}")
+        for m in M.members:
+            for name in m:
+                if self._out_layer.get(name, li) >= li:
+                    raise TopologyError(f"{where}: member output '{name}' is not an output of an earlier layer")
+        if M.pool not in ("all", "group", "gvf"):
+            raise TopologyError(f"{where}: pool must be 'all', 'group' or 'gvf', got '{M.pool}'")
+        if M.prior is not None and len(M.prior) != len(M.members):
+            raise TopologyError(f"{where}: {len(M.prior)} prior weights for {len(M.members)} members")
+
+    def layer_is_mixture(self, li: int) -> bool:
+        return self.layers[li].mixture is not None
+
     # ------------------------------------------------------------------------------------------------------------
     def describe(self) -> list:
-        return [{"layer": L.name, "features": self.specs[i].describe(),
-                 "gvfs": [self.gvfs[j].name for j in self.layer_gvfs[i]]} for i, L in enumerate(self.layers)]
+        out = []
+        for i, L in enumerate(self.layers):
+            d = {"layer": L.name, "gvfs": [self.gvfs[j].name for j in self.layer_gvfs[i]]}
+            if L.mixture is not None:
+                d["mixture"] = {"members": [list(m) for m in L.mixture.members], "pool": L.mixture.pool,
+                                "eta": L.mixture.eta, "prior": L.mixture.prior, "horizon": L.mixture.horizon,
+                                "half_life": L.mixture.half_life}
+            else:
+                d["features"] = self.specs[i].describe()
+            out.append(d)
+        return out
+
+    def _build_mixture(self, li: int):
+        from .mixture import Hedge
+
+        L, members = self.layers[li], self.layer_gvfs[li]
+        M = L.mixture
+        groups = {}
+        pools = [0 if M.pool == "all" else groups.setdefault(self._group_of(j), len(groups)) if M.pool == "group"
+                 else k for k, j in enumerate(members)]
+        width = np.array([self.ranges[self.gvfs[j].name][1] - self.ranges[self.gvfs[j].name][0] for j in members])
+        return Hedge(len(M.members), [self.gvfs[j].gamma for j in members], form=self.gvfs[members[0]].form,
+                     pools=pools, eta=M.eta, prior=M.prior, horizon="timescale" if M.horizon is None else int(M.horizon),
+                     half_life=M.half_life, scale=np.maximum(width, 1e-12) ** 2)
+
+    def _group_of(self, j: int) -> str:
+        """The group (target) of GVF j: GVFs of one group share a target signal."""
+        return self.gvfs[j].target
 
     def build_hordes(self) -> list:
         """One learner per layer (a Horde, the adaptive-step learner of ``learner.step_size``, or GTD(lambda) with
         ``learner.algorithm=gtd``), zero weights."""
         out = []
         for li, members in enumerate(self.layer_gvfs):
+            if self.layer_is_mixture(li):
+                out.append(self._build_mixture(li))
+                continue
             lr = self.layer_learners[li]
             out.append(make_learner(self.specs[li].n_features, np.array([self.gvfs[j].gamma for j in members]),
                                     lam=lr.lam, alpha=lr.alpha, trace=lr.trace, form=lr.form, dtype=np.dtype(lr.dtype),
@@ -331,7 +403,7 @@ class Topology:
 
     def used_signals(self) -> list:
         """The recorded signals the topology reads (features and targets), sorted."""
-        used = {fs.name for L in self.layers for fs in L.features.signals if fs.name in self.recorded}
+        used = {fs.name for L in self.layers if L.mixture is None for fs in L.features.signals if fs.name in self.recorded}
         used |= {g.target for g in self.gvfs if g.target in self.recorded}
         return sorted(used)
 
@@ -367,8 +439,10 @@ class Topology:
             if callback is not None and t >= 1 and (t - 1) % every == 0:
                 callback(t - 1)
             Y[t] = loop.step(None)
-        clipped = {f"{self.layers[li].name}/{k}": v for li, s in enumerate(self.specs) for k, v in s.clip_counts.items()}
-        return TopologyResult(names=list(self.names), predictions=Y, hordes=hordes, specs=self.specs, clipped=clipped)
+        clipped = {f"{self.layers[li].name}/{k}": v for li, s in enumerate(self.specs) if s is not None
+                   for k, v in s.clip_counts.items()}
+        return TopologyResult(names=list(self.names), predictions=Y, hordes=hordes, specs=self.specs, clipped=clipped,
+                              mixture_weights=loop.mixture_weights())
 
 
 class OnlineRun:
@@ -391,14 +465,26 @@ class OnlineRun:
         self.hordes = hordes
         self.t = -1
         col = {name: i for i, name in enumerate(topo.names)}
-        self._frozen = [bool(np.all(h.alpha == 0)) for h in hordes]
+        self._mixing = [topo.layer_is_mixture(li) for li in range(len(topo.layers))]
+        self._frozen = [not mix and bool(np.all(h.alpha == 0)) for mix, h in zip(self._mixing, hordes)]
         self._members = [np.asarray(m, dtype=np.intp) for m in topo.layer_gvfs]
+        # mixture layers: the indices (n_members, n_gvf) of the member outputs of each of their GVFs
+        self._mix_idx = [np.array([[col[nm] for nm in m] for m in L.mixture.members], dtype=np.intp)
+                         if L.mixture is not None else None for L in topo.layers]
+        self._mix_log = [([], []) if L.mixture is not None else None for L in topo.layers]
         self._inputs, self._cumulants, self._steppers, self._rows, self._cum_rows = [], [], [], [], []
         for li, spec in enumerate(topo.specs):
-            feeds_on_gvfs = any(nm in col for nm in spec.inputs)
-            self._inputs.append([(nm in col, col.get(nm, nm)) for nm in spec.inputs])
             targets = [topo.gvfs[j].target for j in topo.layer_gvfs[li]]
             self._cumulants.append([(nm in col, col.get(nm, nm)) for nm in targets])
+            if spec is None:  # a mixture layer: no features
+                self._inputs.append([])
+                self._rows.append(None)
+                self._steppers.append(None)
+                recorded_targets = table is not None and not any(nm in col for nm in targets)
+                self._cum_rows.append(np.stack([table[nm] for nm in targets], axis=1) if recorded_targets else None)
+                continue
+            feeds_on_gvfs = any(nm in col for nm in spec.inputs)
+            self._inputs.append([(nm in col, col.get(nm, nm)) for nm in spec.inputs])
             offline = table is not None and not feeds_on_gvfs
             self._rows.append(_OfflineRows(spec, table) if offline else None)
             self._steppers.append(None if offline else spec.stepper())
@@ -448,6 +534,18 @@ class OnlineRun:
         self.t += 1
         y = np.zeros(len(self.y))
         for li, h in enumerate(self.hordes):
+            if self._mixing[li]:
+                c = None
+                if self.t > 0:
+                    c = self._cum_rows[li][self.t] if self._cum_rows[li] is not None else np.array(
+                        [y[k] if is_gvf else self._value(values, k) for is_gvf, k in self._cumulants[li]],
+                        dtype=np.float64)
+                y[self._members[li]] = h.step(y[self._mix_idx[li]], c)  # Hedge: yhat_t from the members' y_t
+                every = self.topology.layers[li].mixture.record_every
+                if self.t % max(1, int(every)) == 0:
+                    self._mix_log[li][0].append(self.t)
+                    self._mix_log[li][1].append(h.weights.copy())
+                continue
             if self._rows[li] is not None:
                 x = self._rows[li][self.t]
             else:
@@ -469,3 +567,8 @@ class OnlineRun:
             self._x[li] = x
         self.y = y
         return y
+
+    def mixture_weights(self) -> dict:
+        """Per mixture layer: (steps, weights (n_records, n_members, n_pools)), recorded every ``record_every`` steps."""
+        return {self.topology.layers[li].name: (np.asarray(lg[0]), np.asarray(lg[1]))
+                for li, lg in enumerate(self._mix_log) if lg is not None}

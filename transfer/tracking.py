@@ -22,6 +22,7 @@ log = logging.getLogger(__name__)
 __all__ = ["resolve_uri", "Tracker", "Run", "flatten", "sweep_tag", "sweep_filter", "tracker_from"]
 
 MAX_PARAM_LEN = 6000
+PARAM_NAME_BAD = re.compile(r"[^\w.\- /:]")
 #: Characters MLflow allows in a tag key; a sweep name becomes part of one (its membership tag).
 TAG_KEY_CHARS = re.compile(r"^[\w.\- /]+$")
 
@@ -103,7 +104,8 @@ class Run:
         if self.enabled:
             from mlflow.entities import Param
 
-            items = [Param(str(k)[:250], str(v)[:MAX_PARAM_LEN]) for k, v in params.items()]
+            # MLflow allows [\w.\- /:] in a name: others (a glob's '*' in a config path) become '_'
+            items = [Param(PARAM_NAME_BAD.sub("_", str(k))[:250], str(v)[:MAX_PARAM_LEN]) for k, v in params.items()]
             self._call(lambda: self.tracker.client.log_batch(self.run_id, params=items))
 
     def log_metrics(self, metrics: Mapping[str, float], step: int = 0) -> None:

@@ -26,6 +26,10 @@ adviser:
     form: instantaneous
     lam: 0.9
     alpha: 0.1
+  bank:                 # adviser=bank | safe: the scene hypotheses, one adviser each (wall or corner x distance)
+    scenes:
+      arena.walls.*.distance: [0.15, 0.17, 0.19, 0.21, 0.23, 0.25, 0.27, 0.29, 0.31]
+    arenas: [wall, corner]
 evaluation:
   window: 100
 transfer:

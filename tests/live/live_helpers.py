@@ -77,8 +77,9 @@ def replay(cfg, capture: Path) -> tuple[list, np.ndarray]:
     log_table, _ = load_log(capture, mapping=mapping)
     inputs = transfer_inputs(cfg)
     table, ranges = question_table(log_table, inputs.questions, inputs.features, str(capture))
-    advisers, _ = obtain_advisers(inputs, adviser_plan(cfg), tracker_for(cfg))
-    topo, hordes, _ = arm_topology(inputs, list(table), ranges, advisers)
+    plan = adviser_plan(cfg)
+    advisers, _ = obtain_advisers(inputs, plan, tracker_for(cfg))
+    topo, hordes, _ = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
     return topo.names, topo.run(table, hordes=hordes).predictions
 
 

@@ -122,7 +122,7 @@ def run_tags(cfg, extra: Mapping[str, str] | None = None) -> dict:
 
 def write_outputs(cfg, out_dir: Path, topology: Topology, table: Mapping[str, np.ndarray], learned: Learned,
                   metrics: Mapping[str, float], details: Mapping, run_id: str | None = None,
-                  tracking_uri: str | None = None) -> list:
+                  tracking_uri: str | None = None, extra_summary: Mapping | None = None) -> list:
     """predictions.parquet, the Fig. 5-like plot and the learning curves, config.yaml, topology.json and
     summary.json in ``out_dir``; returns the files."""
     out_dir = Path(out_dir)
@@ -155,7 +155,7 @@ def write_outputs(cfg, out_dir: Path, topology: Topology, table: Mapping[str, np
     files[-1].write_text(json.dumps(topology.describe(), indent=1))
     summary = {"experiment": name, "mlflow_run_id": run_id, "tracking_uri": tracking_uri,
                "metrics": {k: (float(v) if np.isfinite(v) else None) for k, v in metrics.items()
-                           if k.startswith(("nrmse/", "auc_nrmse/"))}}
+                           if k.startswith(("nrmse/", "auc_nrmse/", "adviser/", "bank/", "safe/"))}, **(extra_summary or {})}
     files.append(out_dir / "summary.json")
     files[-1].write_text(json.dumps(summary, indent=1))
     return files

@@ -32,6 +32,7 @@ from ..config import adviser_plan, transfer_inputs
 from ..evaluation import nrmse
 from ..provenance import git_commit
 from ..sim2real import arm_topology, calibration_variants, obtain_advisers, question_table
+from ..sim2real.diagnostics import adviser_ids, advice, bank_summary, weight_points, zero_shot_metrics
 from ..tracking import flatten, sweep_tag
 from .common import evaluate, learn, log_outcome, log_results, run_tags, sweep_name, tracker_for, write_outputs
 
@@ -138,7 +139,7 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
     base = {"real_log": path.name, "log_role": T.log_role, "selection_for": selection_for}
     advisers, calibration = obtain_advisers(inputs, plan, tracker, stage_tags(cfg, inputs, plan, "adviser", base),
                                             exclude=exclude)
-    topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers)
+    topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
     topo.check_table(table)
     t = log_table["t"].to_numpy(dtype=float)
     ev = cfg.evaluation
@@ -154,11 +155,44 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
         metrics.update(learned.metrics())
         dt = float(np.median(np.diff(t)))
         metrics.update({"real/dt_s": dt, "real/steps": float(len(t)), "real/n_advisers": float(len(advisers))})
-        metrics.update(jumpstart(details, learned, topo, int(round(T.jumpstart_s / dt))))
-        files = write_outputs(cfg, out_dir, topo, table, learned, metrics, details, run.run_id, tracker.uri)
+        n_js = int(round(T.jumpstart_s / dt))
+        metrics.update(jumpstart(details, learned, topo, n_js))
+        adv = advice(topo, learned.Y, real_names, advisers, table)
+        if adv is not None:
+            metrics.update(zero_shot_metrics(adv, real_names, details, topo, n_js, float(T.jumpstart_s)))
+        ids = adviser_ids(advisers, plan.uris)
+        if ids:
+            run.set_tags({"advisers": ",".join(ids)[:5000]})
+        weight_files = _log_mixtures(run, learned, advisers, dt, out_dir, metrics, path.stem)
+        files = write_outputs(cfg, out_dir, topo, table, learned, metrics, details, run.run_id, tracker.uri,
+                              extra_summary={"advisers": ids}) + weight_files
         log_results(run, metrics, details, files)
         steps, mean_curve = mean_learning_curve(details)
         run.log_points(("curve/nrmse_mean", float(y), int(s)) for s, y in zip(steps, mean_curve))
     log_outcome(cfg, run, metrics, out_dir, learned)
     metrics["_summary_path"] = str(Path(out_dir) / "summary.json")
     return metrics
+
+
+def _log_mixtures(run, learned, advisers, dt: float, out_dir: Path, metrics: dict, log_name: str) -> list:
+    """The weights of the arm's online combinations over time: MLflow curves (``bank/weight/<i>``,
+    ``safe/weight/<i>``), the bank's settle time and top hypothesis, and a figure each."""
+    from ..plots import plot_weights
+
+    files = []
+    for layer, (steps, W) in learned.result.mixture_weights.items():
+        if not len(steps):
+            continue
+        prefix = "bank" if layer == "bank" else "safe"
+        labels = [a.meta.get("hypothesis", f"adviser {i}") for i, a in enumerate(advisers)] if prefix == "bank" \
+            else ["from scratch", "with the bank"]
+        run.log_points(weight_points(f"{prefix}/weight", steps, W))
+        if prefix == "bank":
+            m, tags = bank_summary(steps, W, labels, dt)
+            metrics.update(m)
+            run.set_tags(tags)
+        else:
+            metrics["safe/final_weight_scratch"] = float(W[-1, 0, 0])
+        files.append(plot_weights(Path(out_dir) / f"{prefix}_weights.png", steps * dt, W, labels,
+                                  title=f"{log_name}: weights of the {'bank' if prefix == 'bank' else 'safe arm'}"))
+    return files

@@ -151,7 +151,7 @@ def _learning_setup(cfg, tracker):
     tags = {"setting": inputs.setting, "arm": inputs.arm.name, "seed": str(cfg.seed), "sim_domain": plan.sim_domain,
             "experiment": cfg.experiment.name}
     advisers, _ = obtain_advisers(inputs, plan, tracker, tags)
-    topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers)
+    topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
     return topo, hordes, real_names, advisers
 
 

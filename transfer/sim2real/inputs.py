@@ -8,6 +8,7 @@ from typing import List, Optional
 
 from ..arms import Arm
 from ..topology import FeaturesDef, LearnerDef
+from .bank import BankPlan
 from .calibration import CalibrationPlan
 from .questions import Question
 
@@ -59,3 +60,4 @@ class AdviserPlan:
     cache_dir: Path = Path("runs/cache")
     calibration: CalibrationPlan = field(default_factory=CalibrationPlan)
     progress: bool = False
+    bank: Optional[BankPlan] = None  # the bank arms: one adviser per hypothesis

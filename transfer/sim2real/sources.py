@@ -2,9 +2,11 @@
 in the arm's simulator, calibrated as the plan says."""
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Optional, Sequence
 
 from ..advisers import load_adviser
+from .bank import apply_hypothesis, hypothesis_label
 from .calibration import CalibrationRecord, calibrate_sim
 from .inputs import AdviserPlan, TransferInputs
 from .sessions import simulate_sessions
@@ -30,6 +32,13 @@ def obtain_advisers(inputs: TransferInputs, plan: AdviserPlan, tracker, tags: Op
                                  {k: v for k, v in (tags or {}).items() if k != "stage"})
     advisers = []
     for member in range(plan.n):
-        tables = simulate_sessions(node, plan, member, tracker, f"{prefix}-simulate", tags)
-        advisers.append(train_adviser(inputs, plan, tables, member, tracker, f"{prefix}-adviser", tags))
+        mnode, mplan = node, plan
+        if plan.bank is not None:  # one adviser per scene hypothesis; the hypothesis owns the settings it names
+            hyp = plan.bank.hypotheses[member]
+            mnode, variation = apply_hypothesis(node, hyp, plan.variation)
+            mplan = replace(plan, variation=variation)
+        tables = simulate_sessions(mnode, mplan, member, tracker, f"{prefix}-simulate", tags)
+        advisers.append(train_adviser(inputs, mplan, tables, member, tracker, f"{prefix}-adviser", tags))
+        if plan.bank is not None:
+            advisers[-1].meta["hypothesis"] = hypothesis_label(plan.bank.hypotheses[member])
     return advisers, record

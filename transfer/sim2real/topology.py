@@ -7,7 +7,9 @@ import copy
 from dataclasses import dataclass
 from typing import Sequence
 
-from ..topology import FeatureSignal, LayerDef, Topology, gvf_name
+import numpy as np
+
+from ..topology import FeatureSignal, LayerDef, MixtureDef, Topology, gvf_name
 from .inputs import TransferInputs
 from .questions import question_groups
 
@@ -24,8 +26,14 @@ class ArmTopology:
         return iter((self.topology, self.hordes, self.real_names))
 
 
-def arm_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, advisers: list) -> ArmTopology:
-    """Layers for a real log with the learning-table ``columns`` and their ``ranges``; the learners, weights set."""
+def arm_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, advisers: list,
+                 bank=None) -> ArmTopology:
+    """Layers for a real log with the learning-table ``columns`` and their ``ranges``; the learners, weights set.
+    ``bank`` (a :class:`transfer.sim2real.bank.BankPlan`): how the bank arms combine (needed for them)."""
+    if inputs.arm.bank:
+        if bank is None:
+            raise ValueError(f"adviser={inputs.arm.name}: the bank's combination settings are needed (adviser.bank)")
+        return _bank_topology(inputs, columns, ranges, advisers, bank)
     arm, questions = inputs.arm, inputs.questions
     fed = advisers if arm.feeds_outputs else []
     layers = []
@@ -46,5 +54,57 @@ def arm_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, a
     if arm.warm_start:
         advisers[0].check_signals(list(columns), "the real log")
         advisers[0].load_into(hordes[-1], "warm start (the real GVFs' features must be transfer.features)")
+    real_names = [g.name for g in topo.gvfs if g.layer == len(layers) - 1]
+    return ArmTopology(topo, hordes, real_names)
+
+
+def _mixture(combine, members: list, prior=None) -> MixtureDef:
+    return MixtureDef(members=members, pool=combine.pool, eta=float(combine.eta), prior=prior,
+                      horizon=combine.horizon, half_life=combine.half_life)
+
+
+def _bank_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, advisers: list, bank) -> ArmTopology:
+    """The bank arms (``transfer.sim2real.bank``):
+
+    1. ``advisers``: every adviser of the bank, frozen, in one layer (they share the feature spec: the real GVFs' own
+       features), GVFs ``adv<i>_<question>_<steps>``;
+    2. ``bank``: their online combination (``MixtureDef``, ``bank.combine``), GVFs ``bank_<question>_<steps>``;
+    3. the real GVFs over their own features with the bank's prediction as their prior (``LayerDef.prior``: it starts
+       by copying the bank and learns a correction); for ``safe`` they are ``withbank_*``, and beside them
+    4. ``scratch_*``, the same GVFs learning from scratch, and
+    5. ``real``: the online combination of the two (``bank.safe``, prior weight ``bank.scratch_prior`` on scratch).
+    The scored GVFs (the last layer's) are named as in every other arm."""
+    arm, questions = inputs.arm, inputs.questions
+    if not advisers:
+        raise ValueError(f"adviser={arm.name}: the bank has no advisers (adviser.bank.scenes / arenas)")
+    for adv in advisers:
+        adv.check_signals(list(columns), "the real log")
+    spec = advisers[0].spec
+    if any(a.spec != spec for a in advisers[1:]):
+        raise ValueError(f"adviser={arm.name}: the bank's advisers read different features; they must share one "
+                         f"feature spec (transfer.features)")
+    base = [gvf_name(q.name, s) for q in questions for s in q.timescales]
+    groups = [g for i in range(len(advisers)) for g in question_groups(questions, f"adv{i}_")]
+    layers = [LayerDef("advisers", advisers[0].features_def(), groups, alpha=0.0, lam=0.0),
+              LayerDef("bank", groups=question_groups(questions, "bank_"),
+                       mixture=_mixture(bank.combine, [[f"adv{i}_{b}" for b in base] for i in range(len(advisers))]))]
+    prior = [f"bank_{b}" for b in base]
+    if arm.scratch_member:
+        layers += [LayerDef("withbank", copy.deepcopy(inputs.features), question_groups(questions, "withbank_"),
+                            prior=prior),
+                   LayerDef("scratch", copy.deepcopy(inputs.features), question_groups(questions, "scratch_")),
+                   LayerDef("real", groups=question_groups(questions),
+                            mixture=_mixture(bank.safe, [[f"scratch_{b}" for b in base], [f"withbank_{b}" for b in base]],
+                                             prior=[bank.scratch_prior, 1.0 - bank.scratch_prior]))]
+    else:
+        layers.append(LayerDef("real", copy.deepcopy(inputs.features), question_groups(questions), prior=prior))
+    topo = Topology(layers, recorded=list(columns), signal_ranges=ranges, learner=inputs.learner,
+                    feature_defaults=inputs.feature_defaults)
+    hordes = topo.build_hordes()
+    h = hordes[0]
+    stacked = np.concatenate([a.weights for a in advisers], axis=0)
+    if stacked.shape != (h.n_gvf, h.n_features) or not np.allclose(h.gamma, np.concatenate([a.gammas for a in advisers])):
+        raise ValueError(f"adviser={arm.name}: the bank's advisers do not answer the questions' GVFs")
+    h.weights = stacked
     real_names = [g.name for g in topo.gvfs if g.layer == len(layers) - 1]
     return ArmTopology(topo, hordes, real_names)

@@ -1,0 +1,118 @@
+"""The bank arms (adviser=bank, adviser=safe): scene hypotheses, one adviser each, combined online; the safe arm
+against adversarial advisers on a real Roomba log."""
+import copy
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from transfer.config import adviser_plan, transfer_inputs
+from transfer.experiments.common import evaluate
+from transfer.experiments.transfer import load_real
+from transfer.sim2real import arm_topology, obtain_advisers, question_table
+from transfer.sim2real.bank import apply_hypothesis, hypotheses
+from transfer.tracking import Tracker
+
+CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
+OFF = Tracker("sqlite:///unused.db", "t", enabled=False)
+
+
+def test_hypotheses_are_the_product_and_own_their_settings(compose):
+    from omegaconf import OmegaConf
+
+    from sim.arena import layout
+    from sim.config import load
+
+    hs = hypotheses({"arena.walls.*.distance": [0.2, 0.3]}, ["wall", "corner"])
+    assert hs == [{"arena": a, "arena.walls.*.distance": d} for a in ("wall", "corner") for d in (0.2, 0.3)]
+    cfg = compose("experiment=lightbump_transfer", "adviser=bank")
+    node = OmegaConf.to_container(cfg.sim, resolve=True)
+    var = OmegaConf.to_object(cfg.transfer.session_variation)
+    out, kept = apply_hypothesis(node, hs[3], var)  # corner, both walls at 0.3 m
+    assert [w["distance"] for w in out["arena"]["walls"]] == [0.3, 0.3] and out["arena"]["name"] == "corner"
+    assert [v.path for v in kept] == ["arena.robot_start.yaw_deg"]  # the wall variation is the bank's own now
+    assert node["arena"]["name"] == "wall"  # the config itself is left alone
+    # the simulator lays the arena out where the hypothesis says (read back from the layout, not the dict)
+    import math
+
+    sim = load(dict(out, seed=0, duration_s=1.0, gui=False))
+    lay = layout(sim.arena, sim.domain)
+    sx, sy, _ = lay.start
+    faces = sorted(round((o.center[0] - sx) * math.cos(o.yaw) + (o.center[1] - sy) * math.sin(o.yaw)
+                         - o.half_extents[0], 6) for o in lay.obstacles if o.label.startswith("wall"))
+    assert faces == [0.3, 0.3]
+    with pytest.raises(ValueError, match="'arena.walls.7.distance' is not a setting"):
+        apply_hypothesis(node, {"arena.walls.7.distance": 0.2}, var)
+    scened = copy.deepcopy(node)
+    scened["domain"]["scene"] = {"walls.0.distance": 0.21}
+    with pytest.raises(ValueError, match="fixes by its scene"):
+        apply_hypothesis(scened, hs[0], var)
+
+
+def _built(compose, arm, log, *extra):
+    cfg = compose("experiment=lightbump_transfer", f"adviser={arm}", f"real.path={log}", "progress=false",
+                  "adviser.register=false", "learner.alpha=0.3", *extra)
+    inputs = transfer_inputs(cfg)
+    plan = adviser_plan(cfg, inputs.arm)
+    log_table, _, path = load_real(cfg)
+    table, ranges = question_table(log_table, inputs.questions, inputs.features, str(path))
+    advisers, _ = obtain_advisers(inputs, plan, OFF)
+    return cfg, inputs, plan, table, ranges, advisers
+
+
+def _auc(cfg, at, table):
+    res = at.topology.run(table, hordes=at.hordes)
+    metrics, _ = evaluate(at.topology, table, res.predictions, cfg.evaluation.window, {}, cfg.evaluation.eps_tail,
+                          only=at.real_names)
+    return float(np.mean([metrics[f"auc_nrmse/{n}"] for n in at.real_names])), res
+
+
+@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+def test_safe_arm_against_adversarial_advisers(compose, tmp_path):
+    """On a real log: the safe arm's scratch member is exactly the from-scratch learner; with a sign-flipped bank, or
+    a bank trained at a wrong wall distance, the arm stays within 5 % of learning from scratch, while the bank arm
+    itself is much worse (so the test can fail); with the honest bank it is better than from scratch."""
+    log = CLEMSON / "LightBump_R3_wall_1.txt"
+    small = [f"paths.root={tmp_path}", "transfer.sim_duration_s=40", "adviser.bank.arenas=[wall]"]
+    near = "adviser.bank.scenes={arena.walls.*.distance: [0.2, 0.22]}"
+    cfg, inputs, plan, table, ranges, advisers = _built(compose, "safe", log, *small, near)
+    none_cfg, none_in, _, _, _, _ = _built(compose, "none", log, *small)
+    none_at = arm_topology(none_in, list(table), ranges, [])
+    base, none_res = _auc(none_cfg, none_at, table)
+
+    at = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
+    assert [L.name for L in at.topology.layers] == ["advisers", "bank", "withbank", "scratch", "real"]
+    honest, res = _auc(cfg, at, table)
+    # side by side: the scratch member learns exactly as the from-scratch arm does
+    scratch = [res.names.index(f"scratch_{n}") for n in at.real_names]
+    np.testing.assert_allclose(res.predictions[:, scratch], none_res.predictions, rtol=0, atol=1e-12)
+    assert honest / base < 0.97
+
+    flipped = copy.deepcopy(advisers)
+    for a in flipped:
+        a.weights = -a.weights
+    _assert_safe(cfg, inputs, plan, table, ranges, flipped, base, "sign-flipped")
+
+
+@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+def test_safe_arm_with_a_bank_of_the_wrong_scene(compose, tmp_path):
+    """R6_wall_2's wall is farther than the others'; a bank that only knows near walls misleads an arm that trusts
+    it, and the safe arm stays within 5 % of learning from scratch."""
+    log = CLEMSON / "LightBump_R6_wall_2.txt"
+    small = [f"paths.root={tmp_path}", "transfer.sim_duration_s=40", "adviser.bank.arenas=[wall]"]
+    cfg, inputs, plan, table, ranges, advisers = _built(compose, "safe", log, *small,
+                                                        "adviser.bank.scenes={arena.walls.*.distance: [0.17, 0.19]}")
+    none_cfg, none_in, _, _, _, _ = _built(compose, "none", log, *small)
+    base, _ = _auc(none_cfg, arm_topology(none_in, list(table), ranges, []), table)
+    _assert_safe(cfg, inputs, plan, table, ranges, advisers, base, "wrong wall")
+
+
+def _assert_safe(cfg, inputs, plan, table, ranges, advisers, base, name):
+    from transfer.arms import get_arm
+
+    safe, _ = _auc(cfg, arm_topology(inputs, list(table), ranges, advisers, plan.bank), table)
+    bank_in = copy.copy(inputs)
+    bank_in.arm = get_arm("bank")
+    alone, _ = _auc(cfg, arm_topology(bank_in, list(table), ranges, advisers, plan.bank), table)
+    assert alone / base > 1.1, (name, alone / base)  # the adversary does hurt an arm that trusts it ...
+    assert safe / base <= 1.05, (name, safe / base, alone / base)  # ... and not the safe arm

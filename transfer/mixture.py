@@ -1,0 +1,156 @@
+r"""Online combinations of predictions: exponentially weighted averages (Hedge) over the members of a GVF layer.
+
+N members predict the same n GVFs (e.g. N advisers trained in N simulated scenes, or a from-scratch learner beside an
+adviser-based one).  The combination predicts, at every step t, for GVF j of pool p,
+
+    yhat_{t,j} = sum_i w_{t,i,p} y_{t,i,j},     w_{t,i,p} = pi_i exp(-eta_t L_{t,i,p}) / sum_k pi_k exp(-eta_t L_{t,k,p})
+
+(the exponentially weighted average forecaster, Vovk 1990; Littlestone & Warmuth 1994; Freund & Schapire 1997's Hedge;
+Cesa-Bianchi & Lugosi 2006, *Prediction, Learning, and Games*, Sec. 2.1 and 3.3), with prior weights pi and
+L_{t,i,p} the cumulative loss of member i over the GVFs of pool p, from the targets that have completed by t.
+
+**The target** of step s for GVF j is the h_j-step return bootstrapped on the combination's own prediction,
+
+    G_{s,j} = sum_{k=0}^{h_j-1} gamma_j^k b_j c_{s+k+1,j} + gamma_j^{h_j} yhat_{s+h_j,j}       (b = 1 or 1 - gamma),
+
+known at step s + h_j.  It is the same target for every member (the experts setting), it needs no ideal prediction,
+and it is the complete return when h_j reaches the horizon (gamma^h -> 0): then the loss is exactly what the NRMSE
+learning curves measure.  ``horizon="timescale"`` (the default) takes h_j = 1 / (1 - gamma_j), the GVF's own
+timescale (gamma^h ~ 1/e): a signal after 8 or 32 steps instead of the ~150 of the complete return.
+
+**The loss** of member i on GVF j at step s is (y_{s,i,j} - G_{s,j})^2 / v_j, with v_j the squared width of the range
+GVF j's prediction can take (``scale``; the topology gives the target's range, times 1 / (1 - gamma) for a cumulative
+GVF), so one eta fits signals of any size and eta = 1/2 is the exp-concavity bound below (B = the range); a pool
+sums its GVFs' losses (``pool``:
+``"all"``, one weight per member for the whole layer -- the evidence that an adviser's scene is right is shared by all
+its GVFs --, ``"group"``, per question, or ``"gvf"``).  ``half_life`` (steps), if set, discounts old losses
+(L <- 2^{-1/half_life} L + loss), so the combination can follow a member that becomes better later (a learner).
+
+**What it guarantees.**  For a squared loss and predictions and targets within B of each other, the exponentially
+weighted average is eta-exp-concave for eta <= 1 / (2 B^2), and then, for EVERY sequence of targets, its cumulative
+loss is at most that of any member i plus ln(1 / pi_i) / eta (Cesa-Bianchi & Lugosi 2006, Prop. 3.1 with Thm. 3.2
+of exp-concave losses; Kivinen & Warmuth 1999).  Targets known h steps late cost a factor h + 1 (run h + 1 forecasters
+on interleaved steps: Weinberger & Ordentlich 2002).  So a combination that holds the from-scratch learner as a member
+with prior pi_0 is never worse than it by more than (h + 1) ln(1 / pi_0) / eta, over the whole stream, whatever the
+other members do: a constant, not a share of the stream.  That eta is small; the default eta is larger, to act
+within seconds on short logs, and the bound then holds on the scale of the losses eta makes exp-concave; the tests
+check the combination against adversarial members on real logs.
+
+Cost per step: O(N n) for the prediction and O(H n + N n) for the targets (H the largest horizon).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Hedge", "POOLS"]
+
+POOLS = ("all", "group", "gvf")
+
+
+class Hedge:
+    """Exponentially weighted average of ``n_members`` members' predictions of ``len(gamma)`` GVFs.
+
+    Args:
+      gamma: (n,) continuation of each GVF; ``form``: "cumulative" (b = 1) or "instantaneous" (b = 1 - gamma).
+      pools: (n,) integer pool of each GVF (weights are per member and pool).
+      eta: the learning rate on the scale-free losses.
+      prior: (n_members,) prior weights pi (default uniform), > 0.
+      horizon: "timescale" (h_j = round(1 / (1 - gamma_j))), or an int number of steps for every GVF.
+      half_life: None, or the number of steps over which past losses lose half their weight.
+      scale: (n,) the squared width of each GVF's range of values, v_j (default 1).
+
+    Use: ``y_t = hedge.step(Y_t, c_t)`` at every step t = 0, 1, ... with the members' predictions ``Y_t`` (N, n) made
+    at t and the cumulants ``c_t`` (n,) of the transition t-1 -> t (ignored at t = 0); it returns yhat_t (n,).
+    """
+
+    def __init__(self, n_members: int, gamma, form: str = "cumulative", pools=None, eta: float = 1.0, prior=None,
+                 horizon="timescale", half_life: float | None = None, scale=None):
+        self.gamma = np.atleast_1d(np.asarray(gamma, dtype=np.float64))
+        n = self.gamma.size
+        if n_members < 1:
+            raise ValueError(f"Hedge: needs at least one member, got {n_members}")
+        if np.any((self.gamma < 0) | (self.gamma >= 1)):
+            raise ValueError(f"Hedge: every gamma must lie in [0, 1), got {self.gamma}")
+        if form not in ("cumulative", "instantaneous"):
+            raise ValueError(f"Hedge: form must be 'cumulative' or 'instantaneous', got '{form}'")
+        if not (eta > 0 and np.isfinite(eta)):
+            raise ValueError(f"Hedge: eta must be > 0, got {eta}")
+        self.N, self.n, self.eta = int(n_members), n, float(eta)
+        self.b = np.ones(n) if form == "cumulative" else 1.0 - self.gamma
+        self.pools = np.zeros(n, dtype=np.intp) if pools is None else np.asarray(pools, dtype=np.intp)
+        if self.pools.shape != (n,) or self.pools.min() < 0:
+            raise ValueError(f"Hedge: pools must give a non-negative pool per GVF, shape ({n},), got {self.pools}")
+        self.n_pools = int(self.pools.max()) + 1
+        prior = np.full(self.N, 1.0 / self.N) if prior is None else np.asarray(prior, dtype=np.float64)
+        if prior.shape != (self.N,) or np.any(prior <= 0) or not np.all(np.isfinite(prior)):
+            raise ValueError(f"Hedge: prior must be {self.N} positive weights, got {prior}")
+        self.log_prior = np.log(prior / prior.sum())
+        if horizon == "timescale":
+            self.h = np.maximum(1, np.rint(1.0 / (1.0 - self.gamma)).astype(np.intp))
+        else:
+            if int(horizon) < 1:
+                raise ValueError(f"Hedge: horizon must be 'timescale' or an int >= 1, got {horizon!r}")
+            self.h = np.full(n, int(horizon), dtype=np.intp)
+        self.decay = 1.0 if half_life is None else 0.5 ** (1.0 / float(half_life))
+        self.scale = np.ones(n) if scale is None else np.broadcast_to(np.asarray(scale, dtype=np.float64), (n,)).copy()
+        if np.any(~(self.scale > 0)) or not np.all(np.isfinite(self.scale)):
+            raise ValueError(f"Hedge: scale must be positive and finite, got {self.scale}")
+        H = int(self.h.max())
+        self.H = H
+        # ring buffers over the last H steps: the members' predictions and the partial returns of those steps
+        self._Y = np.zeros((H, self.N, n))
+        self._P = np.zeros((H, n))
+        self._gpow = self.gamma[None, :] ** np.arange(H)[:, None]  # gamma^age, (H, n)
+        self._gamma_h = self.gamma ** self.h
+        self.L = np.zeros((self.N, self.n_pools))  # cumulative (discounted) loss per member and pool
+        self.n_targets = np.zeros(n)
+        self.t = -1
+        self.weights = np.exp(self.log_prior)[:, None].repeat(self.n_pools, 1)  # (N, n_pools), current
+
+    # ------------------------------------------------------------------------------------------------------------
+    def _weights(self) -> np.ndarray:
+        z = self.log_prior[:, None] - self.eta * (self.L - self.L.min(axis=0, keepdims=True))
+        w = np.exp(z - z.max(axis=0, keepdims=True))
+        return w / w.sum(axis=0, keepdims=True)
+
+    def step(self, Y_t, c_t=None) -> np.ndarray:
+        """Combine the members' predictions ``Y_t`` (N, n) at step t; first take in the cumulants ``c_t`` (n,) of the
+        transition t-1 -> t, completing the targets of step t - h_j.  Returns yhat_t (n,)."""
+        Y_t = np.asarray(Y_t, dtype=np.float64)
+        if Y_t.shape != (self.N, self.n):
+            raise ValueError(f"Hedge.step: member predictions must have shape ({self.N}, {self.n}), got {Y_t.shape}")
+        self.t += 1
+        t = self.t
+        if t > 0:
+            c = np.asarray(c_t, dtype=np.float64).reshape(-1)
+            if c.shape != (self.n,):
+                raise ValueError(f"Hedge.step: cumulants must have shape ({self.n},), got {c.shape}")
+            # the partial returns of steps s = t-1, t-2, ... gain gamma^{t-1-s} b c_t
+            ages = np.arange(min(t, self.H))
+            slots = (t - 1 - ages) % self.H
+            live = ages[:, None] < self.h[None, :]
+            self._P[slots] += np.where(live, self._gpow[ages] * (self.b * c)[None, :], 0.0)
+        w = self._weights()
+        self.weights = w
+        y = np.einsum("ij,ij->j", w[:, self.pools], Y_t)
+        if t > 0:
+            self._complete(t, y)
+        slot = t % self.H
+        self._Y[slot] = Y_t
+        self._P[slot] = 0.0
+        return y
+
+    def _complete(self, t: int, y_t: np.ndarray) -> None:
+        """Targets of steps s = t - h_j (one per GVF whose horizon has just passed): G = P_s + gamma^h yhat_t."""
+        s = t - self.h
+        done = s >= 0
+        if not done.any():
+            return
+        j = np.flatnonzero(done)
+        slots = s[j] % self.H
+        G = self._P[slots, j] + self._gamma_h[j] * y_t[j]
+        self.n_targets[j] += 1
+        loss = (self._Y[slots, :, j].T - G[None, :]) ** 2 / self.scale[None, j]  # (N, len(j))
+        inc = np.zeros((self.N, self.n_pools))
+        np.add.at(inc, (slice(None), self.pools[j]), loss)
+        self.L = self.decay * self.L + inc

@@ -1,0 +1,123 @@
+"""A bank of advisers over scene hypotheses (``adviser=bank``, ``adviser=safe``).
+
+The simulator is good enough for each scene, but no single adviser covers the scenes: on the real Roomba logs the
+wall distance must be right to ~2 cm, and it differs between logs, while the robot's own parameters are shared.  So
+the bank trains one adviser per scene hypothesis -- the product of ``scenes`` (dotted settings of the sim config,
+``*`` for every item of a list: ``arena.walls.*.distance``) and ``arenas`` (``conf/sim/arena`` files) -- in the same
+(calibrated) robot, and the real stream decides online which hypothesis predicts it (``transfer.mixture.Hedge``).
+
+A hypothesis owns the settings it names: a ``transfer.session_variation`` entry for one of them is dropped from that
+adviser's sessions (the bank varies it itself; the others still vary, e.g. the start heading).
+"""
+from __future__ import annotations
+
+import copy
+import itertools
+import logging
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence
+
+log = logging.getLogger(__name__)
+
+__all__ = ["Combine", "BankPlan", "hypotheses", "apply_hypothesis", "hypothesis_label"]
+
+
+@dataclass
+class Combine:
+    """Settings of one online combination (``transfer.topology.MixtureDef``)."""
+
+    eta: float = 1.0
+    pool: str = "all"
+    half_life: Optional[float] = None
+    horizon: Optional[int] = None
+
+
+@dataclass
+class BankPlan:
+    """The hypotheses (one dict of settings each), how the bank combines its advisers, and -- for ``safe`` -- how the
+    arm combines the bank's real GVFs with learning from scratch (prior weight ``scratch_prior`` on scratch)."""
+
+    hypotheses: List[dict] = field(default_factory=list)
+    combine: Combine = field(default_factory=Combine)
+    safe: Combine = field(default_factory=Combine)
+    scratch_prior: float = 0.99
+
+
+def hypotheses(scenes: Dict[str, Sequence[float]], arenas: Sequence[str] = ()) -> list[dict]:
+    """The product of the scene settings' values and the arenas, in a fixed order: ``[{"arena": name?, path: v}]``."""
+    for path, values in scenes.items():
+        if not list(values):
+            raise ValueError(f"adviser.bank.scenes.{path}: no values")
+    keys = list(scenes)
+    grid = [dict(zip(keys, map(float, vals))) for vals in itertools.product(*(list(scenes[k]) for k in keys))]
+    if not arenas:
+        return grid or [{}]
+    return [{"arena": str(a), **g} for a in arenas for g in (grid or [{}])]
+
+
+def hypothesis_label(h: dict) -> str:
+    """``corner walls.*.distance=0.21``: a hypothesis as text (tags, plots)."""
+    parts = [str(h["arena"])] if "arena" in h else []
+    parts += [f"{k.removeprefix('arena.')}={v:g}" for k, v in h.items() if k != "arena"]
+    return " ".join(parts) or "as configured"
+
+
+def _targets(node: dict, path: str) -> list[tuple]:
+    """(container, key) pairs a dotted path with ``*`` wildcards names in ``node``; a path that names nothing is an
+    error (a typo must not add a setting the simulator ignores)."""
+    found = [(None, node)]
+    parts = path.split(".")
+    for i, part in enumerate(parts):
+        nxt = []
+        for _, obj in found:
+            if part == "*" and isinstance(obj, list):
+                nxt += [(obj, k) for k in range(len(obj))]
+            elif isinstance(obj, list) and part.isdigit() and int(part) < len(obj):
+                nxt.append((obj, int(part)))
+            elif isinstance(obj, dict) and part in obj:
+                nxt.append((obj, part))
+        if not nxt:
+            raise ValueError(f"adviser.bank.scenes: '{path}' is not a setting of the sim config")
+        found = [(c, k) if i == len(parts) - 1 else (c, c[k]) for c, k in nxt]
+    return found
+
+
+def apply_hypothesis(node: dict, hyp: dict, variation: Sequence) -> tuple[dict, list]:
+    """The sim config of one hypothesis (a deep copy), and the session variation without the settings it owns."""
+    from omegaconf import OmegaConf
+
+    from sim.config import CONF_DIR
+
+    node = copy.deepcopy(node)
+    if "arena" in hyp:
+        f = CONF_DIR / "sim" / "arena" / f"{hyp['arena']}.yaml"
+        if not f.exists():
+            raise ValueError(f"adviser.bank.arenas: no arena '{hyp['arena']}' ({f} not found)")
+        node["arena"] = OmegaConf.to_container(OmegaConf.load(f), resolve=True)
+    owned = set()
+    scene = (node.get("domain") or {}).get("scene") or {}
+    for path in hyp:
+        if path == "arena" or not path.startswith("arena."):
+            continue
+        rest = path.split(".")[1:]
+        clash = [k for k in scene if len(k.split(".")) == len(rest)
+                 and all(a == b or a == "*" for a, b in zip(rest, k.split(".")))]
+        if clash:
+            raise ValueError(f"adviser.bank.scenes: '{path}' is a setting the domain "
+                             f"'{node['domain'].get('name', '?')}' fixes by its scene ({clash[0]} = "
+                             f"{scene[clash[0]]}): the bank would vary a setting the scene overrides when the arena is "
+                             f"laid out; use a robot-only domain (no scene) for the bank")
+    for path, value in hyp.items():
+        if path == "arena":
+            continue
+        for container, key in _targets(node, path):
+            container[key] = float(value)
+        owned.add(path)
+
+    def is_owned(vpath: str) -> bool:
+        vp = vpath.split(".")
+        return any(len(vp) == len(o.split(".")) and all(a == b or b == "*" for a, b in zip(vp, o.split(".")))
+                   for o in owned)
+
+    kept = [v for v in variation if not is_owned(v["path"] if isinstance(v, dict) else v.path)]
+    return node, kept
