@@ -8,7 +8,7 @@ import pytest
 from transfer.config import adviser_plan, transfer_inputs
 from transfer.experiments import run
 from transfer.experiments.transfer import load_real
-from transfer.sim2real import arm_topology, obtain_advisers, question_table
+from transfer.sim2real import arm_topology, obtain_advisers, question_table, run_variants
 from transfer.tracking import Tracker, sweep_filter
 
 from conftest import ROOT
@@ -221,3 +221,38 @@ def test_nested_loo_sweep_never_lets_a_log_into_its_own_score(compose, tmp_path,
     # resume: the same job again makes no new run (its scoring run finished last)
     run(compose(*common, "adviser=frozen", f"real.path={logs[0]}", "learner.alpha=0.1"), tmp_path / "o2")
     assert len(c.search_runs([e.experiment_id for e in c.search_experiments()], "tags.stage = 'real'")) == len(runs)
+
+
+@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+def test_advisers_from_recorded_logs_leave_the_scored_log_out_by_content(compose, tmp_path, monkeypatch):
+    """adviser.source=logs: the adviser learns the pool's other logs, one stream each; a copy of the scored log under
+    another name is left out too (content, not name); sim+logs learns simulated sessions and the logs."""
+    import shutil
+
+    import transfer.sim2real.sources as src
+
+    logs = sorted(CLEMSON.glob("*.txt"))[:3]
+    twin = tmp_path / "renamed_copy_of_the_scored_log.txt"
+    shutil.copy(logs[0], twin)
+    pool = "[" + ",".join(str(p) for p in [*logs, twin]) + "]"
+    read = []
+    real_read = src.read_real_log
+    monkeypatch.setattr(src, "read_real_log", lambda p, node, *a: (read.append(Path(p).name), real_read(p, node, *a))[1])
+    over = ["experiment=lightbump_transfer", "adviser=warm_start", f"real.path={logs[0]}", "adviser.source=logs",
+            f"adviser.logs={pool}", "adviser.register=false", *_small(tmp_path)]
+    cfg = compose(*over)
+    inputs, plan = transfer_inputs(cfg), adviser_plan(cfg)
+    assert plan.sim_domain == "logs-loo"
+    (variant,) = run_variants(plan, logs[0])
+    advisers, record = obtain_advisers(inputs, plan, Tracker(cfg.tracking.uri, "t", enabled=False), exclude=variant[1])
+    assert sorted(read) == sorted(p.name for p in logs[1:])  # neither the scored log nor its renamed twin
+    assert record.logs_read == sorted(p.name for p in logs[1:]) and record.mode == "loo"
+    assert advisers[0].meta["sim_sessions"] == 2  # one stream per log
+    both = compose(*over, "adviser.source=sim+logs", "transfer.sim_duration_s=5")
+    bplan = adviser_plan(both)
+    assert bplan.sim_domain == "nominal+logs-loo"
+    advisers, _ = obtain_advisers(transfer_inputs(both), bplan, Tracker(cfg.tracking.uri, "t", enabled=False),
+                                  exclude=[logs[0]])
+    assert advisers[0].meta["sim_sessions"] == 3  # the simulated session and the two logs
+    with pytest.raises(ValueError, match="needs 18 advisers from simulated variations"):
+        adviser_plan(compose(*over, "adviser=bank"))

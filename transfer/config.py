@@ -126,6 +126,12 @@ class AdviserConfig:
     # the advisers' own learner (in simulation); the real GVFs' `learner` can be swept without retraining them
     learner: LearnerDef = field(default_factory=LearnerDef)
     bank: BankConfig = field(default_factory=BankConfig)  # adviser=bank | safe
+    # what the advisers learn from: sim (simulated sessions), logs (the recorded robot logs `logs`, read like the
+    # scored log: other sessions, another robot) or sim+logs (both); with logs_loo a log whose content is the scored
+    # log's is left out (leave-one-log-out; transfer.calibration.nested=true adds the nested selection runs)
+    source: str = "sim"
+    logs: List[str] = field(default_factory=list)
+    logs_loo: bool = True
 
 
 @dataclass
@@ -265,8 +271,21 @@ def adviser_plan(cfg, arm=None):
     if domain_name and calibration.mode != "none":
         domain_name = f"{domain_name}-calibrated-{calibration.mode}"
     uris = [u.strip() for u in str(A.uri).split(",")] if A.uri else []
+    source = str(A.source)
+    if source not in ("sim", "logs", "sim+logs"):
+        raise ValueError(f"adviser.source: '{source}' (expected sim, logs or sim+logs)")
+    if n and "logs" in source:
+        if not A.logs:
+            raise ValueError(f"adviser.source={source}: no logs to train the advisers on (adviser.logs=[A.txt,B.txt])")
+        if arm.bank or n > 1:
+            raise ValueError(f"adviser.source={source}: adviser={arm.name} needs {n} advisers from simulated "
+                             f"variations; an adviser from logs is one (use frozen, warm_start or prior)")
+        tag = "logs-loo" if A.logs_loo else "logs"
+        domain_name = tag if source == "logs" else f"{domain_name}+{tag}"
     return AdviserPlan(n=n, uris=uris, sim=sim, sim_domain=domain_name, sessions=int(T.sim_sessions),
                        duration_s=float(T.sim_duration_s), variation=list(OmegaConf.to_object(T.session_variation)),
                        seed=int(cfg.seed), learner=OmegaConf.to_object(A.learner),
                        register_name=f"{T.setting}_adviser" if A.register else None, cache_dir=Path(cfg.paths.cache),
-                       calibration=calibration, progress=bool(cfg.progress), bank=bank)
+                       calibration=calibration, progress=bool(cfg.progress), bank=bank, source=source,
+                       logs=[Path(p) for p in A.logs], logs_loo=bool(A.logs_loo),
+                       real=OmegaConf.to_container(cfg.real, resolve=True) if cfg.get("real") is not None else None)

@@ -31,7 +31,8 @@ from omegaconf import OmegaConf
 from ..config import adviser_plan, transfer_inputs
 from ..evaluation import nrmse
 from ..provenance import git_commit
-from ..sim2real import arm_topology, calibration_variants, obtain_advisers, question_table
+from ..sim2real import arm_topology, obtain_advisers, question_table, run_variants
+from ..sim2real.reallogs import read_real_log
 from ..sim2real.diagnostics import adviser_ids, advice, bank_summary, weight_points, zero_shot_metrics
 from ..tracking import flatten, sweep_tag
 from .common import evaluate, learn, log_outcome, log_results, run_tags, sweep_name, tracker_for, write_outputs
@@ -50,25 +51,12 @@ def stage_tags(cfg, inputs, plan, stage: str, extra=None) -> dict:
 
 
 def load_real(cfg):
-    from transfer.logs import load_log
-
+    """``(table, report, path)``: the scored log of ``real.path``, read as ``real`` describes it."""
     if cfg.real is None or not cfg.real.get("path"):
         raise ValueError("real.path: no real log given (e.g. real=clemson_lightbump real.path=FILE)")
-    from transfer.logs.loader import EXTENSIONS
-
     node = OmegaConf.to_container(cfg.real, resolve=True)
     path = Path(node["path"])
-    mapping = node if "options" in node else None
-    binary = EXTENSIONS.get(path.suffix.lower())
-    if mapping is not None and binary not in (None, "csv"):
-        # a CSV mapping cannot describe an OI capture, a bag or a Parquet log: read the file as what it is
-        log.info("real.path %s is a %s file: read as %s, not with the CSV mapping '%s'", path.name, binary, binary,
-                 node.get("name", "?"))
-        mapping, node = None, {"format": binary}
-    table, report = load_log(path, format=None if mapping else node.get("format"), mapping=mapping)
-    if cfg.transfer.real_max_s is not None:
-        t = table["t"].to_numpy(dtype=float)
-        table = table[t - t[0] <= float(cfg.transfer.real_max_s)].reset_index(drop=True)
+    table, report = read_real_log(path, node, cfg.transfer.real_max_s)
     return table, report, path
 
 
@@ -111,8 +99,7 @@ def run(cfg, out_dir: Path) -> dict:
     log_table, report, path = load_real(cfg)
     table, ranges = question_table(log_table, inputs.questions, inputs.features, str(path))
     tracker = tracker_for(cfg)
-    trains = plan.n > 0 and not plan.uris and plan.sim is not None
-    variants = calibration_variants(plan.calibration, path) if trains else [("", [])]
+    variants = run_variants(plan, path)
     # selection runs first: a job whose scoring run FINISHED is skipped whole by resume, so its selection runs exist
     for selection_for, exclude in variants[1:]:
         _real_stage(cfg, inputs, plan, log_table, table, ranges, path, tracker, Path(out_dir) / f"selection-{selection_for}",

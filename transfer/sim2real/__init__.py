@@ -11,7 +11,10 @@ compose it; neither imports the other, and nothing here reads a Hydra config (``
 ``calibration``     which calibrated simulator an adviser learns in (none, leave-one-log-out, all; nested
                     leave-one-out for the runs that choose hyperparameters), and which logs it read
 ``training``        an adviser learned on simulated sessions, frozen, cached, logged and registered
-``sources``         the arm's advisers: loaded from URIs or trained
+``sources``         the arm's advisers: loaded from URIs or trained (in simulation, on recorded logs, or both)
+``reallogs``        recorded logs read as the experiment's ``real`` mapping says; a pool without the scored log
+``bank``            the bank arms' scene hypotheses
+``diagnostics``     the advice's zero-shot error and TD errors, the bank's weights
 ``topology``        the arm's topology on the real stream: frozen adviser layers, the real GVFs (warm start, prior)
 ==================  =================================================================================================
 """
@@ -19,10 +22,10 @@ from .calibration import CalibrationPlan, CalibrationRecord, calibrate_sim, cali
 from .inputs import AdviserPlan, TransferInputs, Variation
 from .questions import Question, question_column, question_groups, question_table
 from .sessions import simulate_sessions, vary_session
-from .sources import obtain_advisers
+from .sources import obtain_advisers, run_variants, trains
 from .topology import ArmTopology, arm_topology
 from .training import train_adviser
 
 __all__ = ["TransferInputs", "AdviserPlan", "Variation", "Question", "question_column", "question_groups",
            "question_table", "simulate_sessions", "vary_session", "CalibrationPlan", "CalibrationRecord",
-           "calibrate_sim", "calibration_variants", "train_adviser", "obtain_advisers", "ArmTopology", "arm_topology"]
+           "calibrate_sim", "calibration_variants", "train_adviser", "obtain_advisers", "run_variants", "trains", "ArmTopology", "arm_topology"]

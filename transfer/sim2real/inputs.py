@@ -61,3 +61,7 @@ class AdviserPlan:
     calibration: CalibrationPlan = field(default_factory=CalibrationPlan)
     progress: bool = False
     bank: Optional[BankPlan] = None  # the bank arms: one adviser per hypothesis
+    source: str = "sim"  # sim | logs | sim+logs: what the advisers learn from
+    logs: List[Path] = field(default_factory=list)  # the recorded logs of source logs / sim+logs
+    logs_loo: bool = True  # leave out a log whose content is the scored log's
+    real: Optional[dict] = None  # the `real` config node: how to read the logs

@@ -1,44 +1,101 @@
 """The arm's advisers: loaded from ``uris`` (a folder, ``runs:/RUN_ID/adviser``, ``models:/NAME/VERSION``), or trained
-in the arm's simulator, calibrated as the plan says."""
+on what ``plan.source`` names -- simulated sessions in the arm's (calibrated) simulator (``sim``), the recorded logs
+``plan.logs`` (``logs``), or both (``sim+logs``).
+
+Whatever real log the advisers' pipeline reads -- to calibrate their simulator, or to learn from -- is recorded
+(:class:`CalibrationRecord`: its ``logs_read`` become the run's tag ``calibration_logs``), and leave-one-log-out
+leaves the scored log out of both, by content (:func:`transfer.sim2real.reallogs.without`); :func:`run_variants` adds
+the nested selection runs for both (``transfer.sim2real.calibration``)."""
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 from typing import Optional, Sequence
 
 from ..advisers import load_adviser
+from ..provenance import content_hash
 from .bank import apply_hypothesis, hypothesis_label
-from .calibration import CalibrationRecord, calibrate_sim
+from .calibration import CalibrationRecord, calibrate_sim, calibration_variants
 from .inputs import AdviserPlan, TransferInputs
+from .reallogs import read_real_log, without
 from .sessions import simulate_sessions
 from .training import train_adviser
 
-__all__ = ["obtain_advisers"]
+__all__ = ["obtain_advisers", "trains", "run_variants"]
+
+
+def trains(plan: AdviserPlan) -> bool:
+    """Whether the plan trains its advisers (rather than loading them, or needing none)."""
+    return plan.n > 0 and not plan.uris and ("logs" in plan.source or plan.sim is not None)
+
+
+def run_variants(plan: AdviserPlan, scored: Path) -> list[tuple[str, list[Path]]]:
+    """The runs of a job scored on ``scored``: ``[(selection_for, logs to leave out)]``, the scoring run first.  Leave-
+    one-log-out applies when the calibration is ``loo`` or the advisers learn from logs with ``logs_loo``; nested
+    selection runs (``transfer.calibration.nested``) leave out, besides the scored log, each other log of the pools."""
+    if not trains(plan):
+        return [("", [])]
+    out = calibration_variants(plan.calibration, scored) if plan.source != "logs" else [("", [])]
+    if "logs" in plan.source and plan.logs_loo:
+        if out == [("", [])]:
+            out = [("", [Path(scored)])]
+        if plan.calibration.nested:
+            served = {s for s, _ in out}
+            gone = content_hash(scored)
+            out += [(Path(a).name, [Path(scored), Path(a)]) for a in plan.logs
+                    if Path(a).name not in served and content_hash(a) != gone]
+    return out
 
 
 def obtain_advisers(inputs: TransferInputs, plan: AdviserPlan, tracker, tags: Optional[dict] = None,
                     exclude: Sequence = (), run_prefix: Optional[str] = None) -> tuple[list, CalibrationRecord]:
-    """``(advisers, calibration)``: the ``plan.n`` advisers of the arm, and what the calibration of their simulator read
-    (:class:`CalibrationRecord`; empty when loaded or not calibrated).  ``exclude``: the logs the calibration must
-    leave out (``calibration_variants``).  ``tags``: added to the ``simulate``/``adviser``/``calibrate`` runs."""
+    """``(advisers, record)``: the ``plan.n`` advisers of the arm, and what real logs their pipeline read
+    (:class:`CalibrationRecord`; empty when loaded).  ``exclude``: the logs to leave out (:func:`run_variants`).
+    ``tags``: added to the ``simulate``/``adviser``/``calibrate`` runs."""
     if plan.n == 0:
         return [], CalibrationRecord()
     if plan.uris:
         return [load_adviser(u, tracking_uri=tracker.uri) for u in plan.uris], CalibrationRecord()
-    if plan.sim is None:
+    if "logs" not in plan.source and plan.sim is None:
         raise ValueError(f"adviser={inputs.arm.name} needs a simulator config (`sim`) to train an adviser, or "
                          f"adviser.uri=...")
     prefix = run_prefix or inputs.setting
-    node, record = calibrate_sim(plan.sim, plan.calibration, exclude, tracker,
-                                 {k: v for k, v in (tags or {}).items() if k != "stage"})
+    record = CalibrationRecord()
+    log_tables = _log_tables(inputs, plan, exclude, record) if "logs" in plan.source else []
+    node = None
+    if plan.source != "logs":
+        node, cal = calibrate_sim(plan.sim, plan.calibration, exclude, tracker,
+                                  {k: v for k, v in (tags or {}).items() if k != "stage"})
+        record = CalibrationRecord(mode="loo" if "loo" in (cal.mode, record.mode) else cal.mode if cal.mode != "none"
+                                   else record.mode, logs_read=sorted(set(cal.logs_read) | set(record.logs_read)),
+                                   key=cal.key)
     advisers = []
     for member in range(plan.n):
-        mnode, mplan = node, plan
-        if plan.bank is not None:  # one adviser per scene hypothesis; the hypothesis owns the settings it names
-            hyp = plan.bank.hypotheses[member]
-            mnode, variation = apply_hypothesis(node, hyp, plan.variation)
-            mplan = replace(plan, variation=variation)
-        tables = simulate_sessions(mnode, mplan, member, tracker, f"{prefix}-simulate", tags)
-        advisers.append(train_adviser(inputs, mplan, tables, member, tracker, f"{prefix}-adviser", tags))
+        tables = []
+        mplan = plan
+        if node is not None:
+            mnode = node
+            if plan.bank is not None:  # one adviser per scene hypothesis; the hypothesis owns the settings it names
+                mnode, variation = apply_hypothesis(node, plan.bank.hypotheses[member], plan.variation)
+                mplan = replace(plan, variation=variation)
+            tables = simulate_sessions(mnode, mplan, member, tracker, f"{prefix}-simulate", tags)
+        advisers.append(train_adviser(inputs, mplan, tables + log_tables, member, tracker, f"{prefix}-adviser", tags))
         if plan.bank is not None:
             advisers[-1].meta["hypothesis"] = hypothesis_label(plan.bank.hypotheses[member])
     return advisers, record
+
+
+def _log_tables(inputs: TransferInputs, plan: AdviserPlan, exclude: Sequence, record: CalibrationRecord) -> list:
+    """The recorded logs the advisers learn from, as ``[(table, key)]`` (key: ``log:<sha256>``), without ``exclude``
+    when ``logs_loo``; fills in ``record``."""
+    logs = without(plan.logs, exclude) if plan.logs_loo else [Path(p) for p in plan.logs]
+    if not logs:
+        raise ValueError(f"adviser.logs: no log left to train the advisers on once {[Path(x).name for x in exclude]} "
+                         f"are left out (the pool has {len(plan.logs)})")
+    out = []
+    for p in logs:
+        table, _ = read_real_log(p, plan.real)
+        out.append((table, f"log:{content_hash(p)[:16]}"))
+    record.mode = "loo" if plan.logs_loo else "all"
+    record.logs_read = sorted({p.name for p in logs})
+    return out

@@ -29,15 +29,18 @@ def adviser_topology(inputs: TransferInputs, plan: AdviserPlan, learn_tables: li
 
 def train_adviser(inputs: TransferInputs, plan: AdviserPlan, sim_tables: list, member: int, tracker,
                   run_name: str, tags: Optional[dict] = None) -> Adviser:
-    """Learn the questions on ``sim_tables`` (``[(table, sim key)]``); freeze, save, log and register.  Cached under
+    """Learn the questions on ``sim_tables`` (``[(table, key)]``: simulated sessions by their sim key, recorded logs by
+    ``log:<sha256>``), one stream each, in order; freeze, save, log and register.  Cached under
     ``plan.cache_dir/advisers/<key>``, the key hashing the layer, the learner, the sessions, the member and the code
     version; parallel jobs needing the same adviser: one trains it, the others wait and load it."""
     if plan.learner.form != inputs.learner.form:
         raise ValueError(f"adviser.learner.form '{plan.learner.form}' differs from learner.form "
                          f"'{inputs.learner.form}': the advisers must answer the real GVFs' questions in the same form")
     learn_tables, ranges = [], None
-    for i, (tab, _) in enumerate(sim_tables):
-        table, ranges = question_table(tab, inputs.questions, inputs.features, f"simulated session {i}")
+    for i, (tab, key) in enumerate(sim_tables):
+        table, ranges = question_table(tab, inputs.questions, inputs.features,
+                                       f"adviser stream {i} ({key})" if str(key).startswith("log:") else
+                                       f"simulated session {i}")
         learn_tables.append(table)
     topo = adviser_topology(inputs, plan, learn_tables, ranges)
     from dataclasses import asdict
