@@ -92,14 +92,14 @@ class PulsesConfig:
 
 @dataclass
 class CombineConfig:
-    """One online combination (transfer.mixture.Hedge): its learning rate on scale-free losses, which GVFs share a
-    weight per member (all | group | gvf), forgetting (half-life in steps; null: none), the targets' horizon (steps;
-    null: each GVF's timescale)."""
+    """One online combination (transfer.mixture.Hedge): its learning rate on range-normalised losses, which GVFs share
+    a weight per member (all | group | gvf), forgetting (half-life in steps; null: none), the targets' horizon
+    (timescale: each GVF's 1/(1-gamma) steps, return: the complete return, or a number of steps)."""
 
     eta: float = 1.0
     pool: str = "all"
     half_life: Optional[float] = None
-    horizon: Optional[int] = None
+    horizon: Optional[str] = None  # timescale (null) | return | a number of steps
 
 
 @dataclass
@@ -111,8 +111,11 @@ class BankConfig:
 
     scenes: Dict[str, List[float]] = field(default_factory=dict)
     arenas: List[str] = field(default_factory=list)
-    combine: CombineConfig = field(default_factory=CombineConfig)
-    safe: CombineConfig = field(default_factory=CombineConfig)
+    # the bank: one weight per adviser for all GVFs (the scene is one for all sensors), targets at each GVF's timescale
+    combine: CombineConfig = field(default_factory=lambda: CombineConfig(eta=10.0, pool="all"))
+    # safe: a weight per GVF, on complete returns, slowly (eta 30): measured on the five real logs and four surrogate
+    # logs of unseen scenes (README, "A safe arm"), against sign-flipped and wrong-scene advisers (tests/test_bank.py)
+    safe: CombineConfig = field(default_factory=lambda: CombineConfig(eta=30.0, pool="gvf", horizon="return"))
     scratch_prior: float = 0.99
 
 

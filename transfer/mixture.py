@@ -16,7 +16,8 @@ L_{t,i,p} the cumulative loss of member i over the GVFs of pool p, from the targ
 known at step s + h_j.  It is the same target for every member (the experts setting), it needs no ideal prediction,
 and it is the complete return when h_j reaches the horizon (gamma^h -> 0): then the loss is exactly what the NRMSE
 learning curves measure.  ``horizon="timescale"`` (the default) takes h_j = 1 / (1 - gamma_j), the GVF's own
-timescale (gamma^h ~ 1/e): a signal after 8 or 32 steps instead of the ~150 of the complete return.
+timescale (gamma^h ~ 1/e): a signal after 8 or 32 steps instead of the ~150 of the complete return
+(``horizon="return"``: gamma^h <= 0.01).
 
 **The loss** of member i on GVF j at step s is (y_{s,i,j} - G_{s,j})^2 / v_j, with v_j the squared width of the range
 GVF j's prediction can take (``scale``; the topology gives the target's range, times 1 / (1 - gamma) for a cumulative
@@ -55,7 +56,8 @@ class Hedge:
       pools: (n,) integer pool of each GVF (weights are per member and pool).
       eta: the learning rate on the scale-free losses.
       prior: (n_members,) prior weights pi (default uniform), > 0.
-      horizon: "timescale" (h_j = round(1 / (1 - gamma_j))), or an int number of steps for every GVF.
+      horizon: "timescale" (h_j = round(1 / (1 - gamma_j))), "return" (the complete return: the least h_j with
+        gamma_j^h_j <= 0.01, no bootstrap worth speaking of), or an int number of steps for every GVF.
       half_life: None, or the number of steps over which past losses lose half their weight.
       scale: (n,) the squared width of each GVF's range of values, v_j (default 1).
 
@@ -87,9 +89,12 @@ class Hedge:
         self.log_prior = np.log(prior / prior.sum())
         if horizon == "timescale":
             self.h = np.maximum(1, np.rint(1.0 / (1.0 - self.gamma)).astype(np.intp))
+        elif horizon == "return":
+            with np.errstate(divide="ignore"):
+                self.h = np.maximum(1, np.ceil(np.log(0.01) / np.log(np.maximum(self.gamma, 1e-300)))).astype(np.intp)
         else:
-            if int(horizon) < 1:
-                raise ValueError(f"Hedge: horizon must be 'timescale' or an int >= 1, got {horizon!r}")
+            if not isinstance(horizon, (int, np.integer)) or int(horizon) < 1:
+                raise ValueError(f"Hedge: horizon must be 'timescale', 'return' or an int >= 1, got {horizon!r}")
             self.h = np.full(n, int(horizon), dtype=np.intp)
         self.decay = 1.0 if half_life is None else 0.5 ** (1.0 / float(half_life))
         self.scale = np.ones(n) if scale is None else np.broadcast_to(np.asarray(scale, dtype=np.float64), (n,)).copy()

@@ -83,7 +83,7 @@ class MixtureDef:
     pool: str = "all"  # "all" | "group" | "gvf": which GVFs share one weight per member
     eta: float = 1.0
     prior: Optional[List[float]] = None  # prior weight per member (default uniform)
-    horizon: Optional[int] = None  # steps of the bootstrapped targets (None: each GVF's timescale)
+    horizon: Optional[str] = None  # the targets' horizon: "timescale" (None), "return" or a number of steps
     half_life: Optional[float] = None  # steps; None: no forgetting
     record_every: int = 10  # keep the weights every this many steps (TopologyResult.mixture_weights)
 
@@ -104,6 +104,17 @@ class LayerDef:
     prior_weight: float = 1.0
     # set for a combining layer (no features, no learner): its GVFs combine earlier outputs (MixtureDef)
     mixture: Optional[MixtureDef] = None
+
+
+def _horizon(h):
+    """MixtureDef.horizon -> Hedge's: None -> "timescale"; "timescale" | "return"; a number of steps -> int."""
+    if h is None or str(h) in ("timescale", "return"):
+        return "timescale" if h is None else str(h)
+    try:
+        return int(h)
+    except (TypeError, ValueError):
+        raise TopologyError(f"topology: mixture horizon must be 'timescale', 'return' or a number of steps, got {h!r}") \
+            from None
 
 
 def gvf_name(group: str, steps: float) -> str:
@@ -358,7 +369,7 @@ class Topology:
                  else k for k, j in enumerate(members)]
         width = np.array([self.ranges[self.gvfs[j].name][1] - self.ranges[self.gvfs[j].name][0] for j in members])
         return Hedge(len(M.members), [self.gvfs[j].gamma for j in members], form=self.gvfs[members[0]].form,
-                     pools=pools, eta=M.eta, prior=M.prior, horizon="timescale" if M.horizon is None else int(M.horizon),
+                     pools=pools, eta=M.eta, prior=M.prior, horizon=_horizon(M.horizon),
                      half_life=M.half_life, scale=np.maximum(width, 1e-12) ** 2)
 
     def _group_of(self, j: int) -> str:

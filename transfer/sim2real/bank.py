@@ -29,7 +29,7 @@ class Combine:
     eta: float = 1.0
     pool: str = "all"
     half_life: Optional[float] = None
-    horizon: Optional[int] = None
+    horizon: Optional[str] = None  # "timescale" (None) | "return" | steps
 
 
 @dataclass
@@ -38,8 +38,8 @@ class BankPlan:
     arm combines the bank's real GVFs with learning from scratch (prior weight ``scratch_prior`` on scratch)."""
 
     hypotheses: List[dict] = field(default_factory=list)
-    combine: Combine = field(default_factory=Combine)
-    safe: Combine = field(default_factory=Combine)
+    combine: Combine = field(default_factory=lambda: Combine(eta=10.0, pool="all"))
+    safe: Combine = field(default_factory=lambda: Combine(eta=30.0, pool="gvf", horizon="return"))
     scratch_prior: float = 0.99
 
 
