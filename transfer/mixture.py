@@ -28,14 +28,17 @@ its GVFs --, ``"group"``, per question, or ``"gvf"``).  ``half_life`` (steps), i
 (L <- 2^{-1/half_life} L + loss), so the combination can follow a member that becomes better later (a learner).
 
 **What it guarantees.**  For a squared loss and predictions and targets within B of each other, the exponentially
-weighted average is eta-exp-concave for eta <= 1 / (2 B^2), and then, for EVERY sequence of targets, its cumulative
-loss is at most that of any member i plus ln(1 / pi_i) / eta (Cesa-Bianchi & Lugosi 2006, Prop. 3.1 with Thm. 3.2
-of exp-concave losses; Kivinen & Warmuth 1999).  Targets known h steps late cost a factor h + 1 (run h + 1 forecasters
-on interleaved steps: Weinberger & Ordentlich 2002).  So a combination that holds the from-scratch learner as a member
-with prior pi_0 is never worse than it by more than (h + 1) ln(1 / pi_0) / eta, over the whole stream, whatever the
-other members do: a constant, not a share of the stream.  That eta is small; the default eta is larger, to act
-within seconds on short logs, and the bound then holds on the scale of the losses eta makes exp-concave; the tests
-check the combination against adversarial members on real logs.
+weighted average is eta-exp-concave for eta <= 1 / (2 B^2) -- eta <= 1/2 on the range-normalised losses here -- and
+then, for EVERY sequence of targets revealed one step late (the usual online protocol, ``horizon=1``), its
+cumulative loss is at most that of any member i plus ln(1 / pi_i) / eta (Cesa-Bianchi & Lugosi 2006, Prop. 3.1 with
+Thm. 3.2 on exp-concave losses; Kivinen & Warmuth 1999; ``tests/test_mixture.py`` checks it on adversarial members).
+Targets known h steps late cost a factor h + 1 for the variant that runs h + 1 forecasters on interleaved steps
+(Weinberger & Ordentlich 2002); this class is the single delayed forecaster, for which we claim no more than that
+reduction's flavour.  So a combination holding the from-scratch learner as a member with prior pi_0 is, in that
+regime, never worse than it by more than a constant, ln(1 / pi_0) / eta, over the whole stream, whatever the other
+members do.  The defaults of the arms (``adviser.bank``) use a larger eta, to act within seconds on 46-s logs: there
+the bound is not what holds the combination near learning from scratch; measurements and tests against adversarial
+members on real logs do.
 
 Cost per step: O(N n) for the prediction and O(H n + N n) for the targets (H the largest horizon).
 """
