@@ -1,7 +1,6 @@
 """The comparison report on small MLflow stores made here, against hand computations written as plain loops."""
 import json
 import itertools
-import shutil
 
 import numpy as np
 import pytest
@@ -30,18 +29,10 @@ def _log_run(tr, arm, log, seed, alpha, auc, role="real", jump=None, curve=None,
             raise RuntimeError("boom")
 
 
-@pytest.fixture(scope="module")
-def template(tmp_path_factory):
-    """An empty MLflow store, created and migrated once (that takes seconds); each test copies it."""
-    d = tmp_path_factory.mktemp("template")
-    Tracker(f"sqlite:///{d}/m.db", "warm-up", str(d / "art"))
-    return d / "m.db"
-
-
 @pytest.fixture
-def new_store(template, tmp_path):
+def new_store(tmp_path):
+    """A new store (conftest starts it from the session's empty store)."""
     def make(experiment="lb"):
-        shutil.copy(template, tmp_path / "m.db")
         uri = f"sqlite:///{tmp_path}/m.db"
         return uri, Tracker(uri, experiment, str(tmp_path / "art"))
     return make

@@ -7,7 +7,6 @@ import itertools
 import json
 import logging
 import re
-import shutil
 
 import numpy as np
 import pytest
@@ -30,17 +29,9 @@ def seed_auc(arm, alpha, log, seed):
     return BASE[(arm, alpha)][LOGS.index(log)] * (1 + 0.04 * (seed - 1)) + 0.003 * seed
 
 
-@pytest.fixture(scope="module")
-def template(tmp_path_factory):
-    """An empty MLflow store, created and migrated once (that takes seconds); each test copies it."""
-    d = tmp_path_factory.mktemp("template")
-    Tracker(f"sqlite:///{d}/m.db", "warm-up", str(d / "art"))
-    return d / "m.db"
-
-
 @pytest.fixture
-def client(template, tmp_path):
-    shutil.copy(template, tmp_path / "m.db")
+def client(tmp_path):
+    """A new store (conftest starts it from the session's empty store) and its client."""
     uri = f"sqlite:///{tmp_path}/m.db"
     tr = Tracker(uri, "lb", str(tmp_path / "art"))
     return uri, tr.client, tr.experiment_id

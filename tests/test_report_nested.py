@@ -11,7 +11,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from transfer.report import report
-from test_report_failures import _run, client, template  # noqa: F401  (the store fixtures)
+from test_report_failures import _run, client  # noqa: F401  (the store fixture)
 
 LOGS = ("L1", "L2", "L3")
 ALPHAS = (0.1, 1.0)
