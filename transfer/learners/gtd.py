@@ -184,17 +184,12 @@ class GTDHorde:
         self._grp = np.zeros((4, G))  # S, a^T a, max S and min S over the epoch, per group
         self._grp[[0, 2, 3]] = 1.0
         self._empty = np.ones(G, dtype=np.bool_)  # a == 0 (and P = Q = 0)
-        self._mark = np.zeros(self.n_features, dtype=np.int8)  # scratch of the duplicate check
         self._ones_g = np.ones(G)
         self._rho_buf = np.ones(G)
 
     # ------------------------------------------------------------------------------------------------------------
     def _check_active(self, active, what: str) -> np.ndarray:
         return check_active(active, self.n_features, _WHO, what)
-
-    def _duplicate(self, idx: np.ndarray, what: str):
-        raise ValueError(f"{_WHO}: {what} repeats feature index {_first_duplicate(idx, self._mark)}; active "
-                         f"indices must be distinct (binary features)")
 
     def _rho_groups(self, rho_t) -> np.ndarray:
         """rho_t (None, scalar or (n_gvf,)) checked, as one value per trace group."""
@@ -233,9 +228,7 @@ class GTDHorde:
 
     def predict(self, active) -> np.ndarray:
         """Predictions theta^T phi for the feature vector with the given active indices: (n_gvf,)."""
-        active = self._check_active(active, "active")
-        if _first_duplicate(active, self._mark) >= 0:
-            self._duplicate(active, "active")
+        active = self._check_active(active, "active")  # 1-D, in range, no index repeated (horde.check_active)
         out = self._in_gvf_order(_values(self._W, self._a, self._col[0], active, self._span))
         check_finite(out, self.names, self.t, "prediction", "lower alpha or check the cumulant")
         return out
@@ -249,11 +242,9 @@ class GTDHorde:
         rg = self._rho_groups(rho_t)
         d = np.empty(self.n_gvf)
         # (numba kernels raise no floating-point warnings: non-finite results are caught just below)
-        status = _gtd_step(self._W, self._U, self._a, self._col, self._grp, self._empty, self._mark, A, B,
-                           c if self._identity else c[self._order], rg, 1.0 / max(1, A.size), self._gl, self._span,
-                           self._coef, self._limit, d)
-        if status:
-            self._duplicate(A if status == 1 else B, "active_t" if status == 1 else "active_tp1")
+        _gtd_step(self._W, self._U, self._a, self._col, self._grp, self._empty, A, B,
+                  c if self._identity else c[self._order], rg, 1.0 / max(1, A.size), self._gl, self._span,
+                  self._coef, self._limit, d)
         delta = self._in_gvf_order(d)
         check_finite(delta, self.names, self.t, "TD error", "lower alpha or beta, or check the cumulant and rho", c)
         self.t += 1
@@ -358,20 +349,6 @@ _opts = dict(cache=True, nogil=True, fastmath=False, boundscheck=False)
 
 
 @nb.njit(**_opts)
-def _first_duplicate(idx, mark):
-    """The first index that ``idx`` repeats, or -1; ``mark`` is a zeroed scratch of n_features (left zeroed)."""
-    dup = -1
-    for j in idx:
-        if mark[j]:
-            dup = j
-            break
-        mark[j] = 1
-    for j in idx:
-        mark[j] = 0
-    return dup
-
-
-@nb.njit(**_opts)
 def _rho_per_group(rho, order, span, out):
     """Check rho (per GVF) and write one value per trace group into ``out``.  Returns (0, -1), or (1, i) when GVF i
     has a negative or non-finite rho, or (2, i) when GVF i's rho differs from the first of its group's."""
@@ -430,15 +407,12 @@ def _fold(W, U, a, col, grp, empty, g, k0, k1, scale):
 
 
 @nb.njit(**_opts)
-def _gtd_step(W, U, a, col, grp, empty, mark, A, B, c, rho, s, gl, span, coef, limit, delta):
+def _gtd_step(W, U, a, col, grp, empty, A, B, c, rho, s, gl, span, coef, limit, delta):
     """Equations (1)-(4) of the module docstring for every trace group, in place.  Columns are in group order
     (group g owns span[0, g]:span[1, g]); ``rho`` holds one value per group; col = (P, Q, a^T U) per column;
     grp = (S, a^T a, max S, min S over the epoch) per group; coef = (alpha, beta, b, gamma, gamma (1 - lambda)) per
-    column.  Writes delta_t into ``delta``.  Returns 0, or 1 / 2 (changing nothing) when A / B repeat an index."""
-    if _first_duplicate(A, mark) >= 0:
-        return 1
-    if _first_duplicate(B, mark) >= 0:
-        return 2
+    column.  Writes delta_t into ``delta``.  A and B are checked before (distinct indices in range: the kernel runs
+    without bounds checks)."""
     n = W.shape[1]
     P, Q, aU = col[0], col[1], col[2]
     alpha, beta, b, gamma, corr = coef[0], coef[1], coef[2], coef[3], coef[4]
