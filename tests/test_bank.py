@@ -116,3 +116,37 @@ def _assert_safe(cfg, inputs, plan, table, ranges, advisers, base, name):
     alone, _ = _auc(cfg, arm_topology(bank_in, list(table), ranges, advisers, plan.bank), table)
     assert alone / base > 1.1, (name, alone / base)  # the adversary does hurt an arm that trusts it ...
     assert safe / base <= 1.05, (name, safe / base, alone / base)  # ... and not the safe arm
+
+
+@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+def test_a_safe_job_logs_the_advice_and_the_weights(compose, tmp_path):
+    """The job's MLflow run: the zero-shot metrics, the advisers' ids (also in summary.json), the bank's and the safe
+    combination's weights per step, the settle time, the top hypothesis, the weight figures."""
+    import json
+
+    from mlflow.tracking import MlflowClient
+
+    from transfer.experiments import run
+
+    log = CLEMSON / "LightBump_R3_wall_1.txt"
+    cfg = compose("experiment=lightbump_transfer", "adviser=safe", f"real.path={log}", "progress=false",
+                  f"paths.root={tmp_path}", "transfer.sim_duration_s=10", "transfer.real_max_s=20",
+                  "adviser.register=false", "plot.enabled=false", "adviser.bank.arenas=[wall]",
+                  "adviser.bank.scenes={arena.walls.*.distance: [0.19, 0.25]}")
+    metrics = run(cfg, tmp_path / "out")
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert len(summary["advisers"]) == 2 and all(len(k) == 16 for k in summary["advisers"])
+    assert 0 <= metrics["adviser/zero_shot_nrmse"] < 10 and np.isfinite(metrics["adviser/td_error_5s"])
+    assert len([k for k in metrics if k.startswith("adviser/zero_shot_nrmse/")]) == 12
+    c = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    r = c.get_run(summary["mlflow_run_id"])
+    assert r.data.tags["advisers"] == ",".join(summary["advisers"])
+    assert r.data.tags["bank_top"] in ("wall walls.*.distance=0.19", "wall walls.*.distance=0.25")
+    w0, w1 = (c.get_metric_history(r.info.run_id, f"bank/weight/{i}") for i in (0, 1))
+    assert len(w0) == len(w1) > 100  # every 10 steps of the 20-s log
+    np.testing.assert_allclose([a.value + b.value for a, b in zip(sorted(w0, key=lambda m: m.step),
+                                                                   sorted(w1, key=lambda m: m.step))], 1.0, atol=1e-9)
+    assert len(c.get_metric_history(r.info.run_id, "safe/weight/0")) == len(w0)
+    assert 0 <= r.data.metrics["bank/settle_s"] <= 20
+    arts = {a.path for a in c.list_artifacts(r.info.run_id)}
+    assert {"bank_weights.png", "safe_weights.png"} <= arts
