@@ -9,7 +9,7 @@ endif
 SEEDS ?= 0,1,2
 ARMS  ?= none,frozen,warm_start
 
-.PHONY: install run test bench soak mlflow-server real-logs real-data sim-tuning-logs sensitivity clean
+.PHONY: install run test bench soak ui mlflow-server real-logs real-data sim-tuning-logs sensitivity clean
 MLFLOW_PORT ?= 5000
 # The real Roomba logs (python -m transfer.logs fetch); offline, MIRROR=DIR_OR_URL fetches from a copy instead.
 DATA    := runs/data/clemson-roomba
@@ -22,18 +22,23 @@ SIMLOGS := runs/sim/tuning/lightbump_wall_seed1.parquet,runs/sim/tuning/lightbum
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 
+# Quiet (-q): errors are still shown in full.
 $(STAMP): pyproject.toml | $(PY)
-	$(PY) -m pip install --upgrade pip
-	$(PY) -m pip install -e ".[test]"
-	touch $(STAMP)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e ".[test]"
+	@touch $(STAMP)
 
 install: $(STAMP)
 
-# The sim-to-real transfer experiment on the shipped logs: every arm x seed, then the paired comparison table.
+# The sim-to-real transfer experiment on the shipped logs: every arm x seed, then the paired comparison table, which
+# ends with how to open the dashboard on it and how to make the report again.
 run: install
 	$(PY) -m transfer.app -m experiment=create_transfer adviser=$(ARMS) seed=$(SEEDS) transfer.sweep=$(SWEEP) progress=false
 	$(PY) -m transfer.report $(SWEEP)
-	@echo "Compare the runs in the MLflow dashboard: $(VENV)/bin/mlflow ui --backend-store-uri sqlite:///runs/mlflow.db"
+
+# The MLflow dashboard of the embedded store (http://127.0.0.1:5000).
+ui: install
+	$(VENV)/bin/mlflow ui --backend-store-uri sqlite:///runs/mlflow.db --workers 1 --port $(MLFLOW_PORT)
 
 test: install
 	$(PY) -m pytest -m "not slow"

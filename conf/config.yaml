@@ -21,8 +21,34 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  # The console shows each job's results, warnings and errors (transfer.console); its log file,
+  # <run folder>/<job>.log, every record (MLflow's INFO lines too, with the logger's name).
   job_logging:
     formatters:
       simple:
         format: "[%(asctime)s] %(message)s"
         datefmt: "%H:%M:%S"
+      detailed:
+        format: "[%(asctime)s][%(name)s][%(levelname)s] %(message)s"
+    filters:
+      console:
+        (): transfer.console.JobConsole
+    handlers:
+      console:
+        filters: [console]
+      file:
+        formatter: detailed
+    loggers:
+      alembic:            # the MLflow store's schema migrations
+        level: WARNING
+  hydra_logging:
+    formatters:
+      simple:
+        format: "[%(asctime)s] %(message)s"
+        datefmt: "%H:%M:%S"
+    filters:
+      sweep:
+        (): transfer.console.SweepConsole
+    handlers:
+      console:
+        filters: [sweep]

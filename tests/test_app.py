@@ -27,7 +27,7 @@ def test_pulses_boosting_end_to_end(compose, tmp_path):
     from mlflow.tracking import MlflowClient
     client = MlflowClient(tracking_uri=uri)
     r = client.get_run(summary["mlflow_run_id"])
-    assert r.info.status == "FINISHED" and r.info.run_name == "pulses_boosting-seed0"
+    assert r.info.status == "FINISHED" and r.info.run_name == "pulses_boosting·s0"
     assert r.data.metrics["nrmse/strong_s3_4"] == pytest.approx(strong)
     assert r.data.params["learner.trace"] == "accumulating"
     curve = client.get_metric_history(r.info.run_id, "curve/nrmse/strong_s3_4")
@@ -70,5 +70,6 @@ def test_multirun_sweep(launcher, tmp_path):
     from mlflow.tracking import MlflowClient
     runs = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/m.db").search_runs(
         [MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/m.db").get_experiment_by_name("pulses_stochastic").experiment_id])
-    assert sorted(r.info.run_name for r in runs) == ["pulses_stochastic-seed0", "pulses_stochastic-seed1"]
+    # named by what the sweep varies: only the seed (pulses.steps, plot.enabled ... are the same in every job)
+    assert sorted(r.info.run_name for r in runs) == ["pulses_stochastic·s0", "pulses_stochastic·s1"]
     assert all(r.info.status == "FINISHED" for r in runs)

@@ -113,7 +113,7 @@ def test_loo_ratio_and_interval_are_over_logs_not_log_seed_pairs(store, tmp_path
     # the summary run
     from mlflow.tracking import MlflowClient
     c = MlflowClient(uri)
-    rep = c.search_runs([tr.experiment_id], "tags.stage = 'report'")
+    rep = c.search_runs([c.get_experiment_by_name("lb/reports").experiment_id], "tags.stage = 'report'")
     assert len(rep) == 1 and rep[0].data.metrics["transfer/auc_ratio_loo/frozen"] == pytest.approx(m)
 
 

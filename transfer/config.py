@@ -19,7 +19,8 @@ from .sim2real.questions import Question as QuestionConfig
 from .topology import FeaturesDef, LayerDef, LearnerDef
 
 __all__ = ["Config", "PathsConfig", "ExperimentConfig", "QuestionConfig", "AdviserConfig", "TransferConfig", "FeatureDefaults", "TopologyConfig", "TrackingConfig", "EvaluationConfig",
-           "PulsesConfig", "PlotConfig", "register", "check_schema", "transfer_inputs", "adviser_plan"]
+           "PulsesConfig", "PlotConfig", "register", "check_schema", "check_inputs", "ConfigError",
+           "unknown_key_message", "key_message", "transfer_inputs", "adviser_plan"]
 
 
 @dataclass
@@ -185,17 +186,116 @@ class Config:
     resume: bool = True  # skip a job whose resolved config already has a FINISHED run in the tracking store
 
 
+class ConfigError(ValueError):
+    """A config that the schema or its input files refuse; the message names the key and what was expected (the app
+    prints it without a traceback)."""
+
+
+def _schema_node(path: list[str]):
+    """The schema node at ``path`` (dotted key parts) and how far it got: ``(node, depth, free)``; ``free``: the path
+    went into a node the schema leaves open (``sim``, ``real``, ``ensemble_domain``, a list), where it cannot say."""
+    from omegaconf import DictConfig, ListConfig, OmegaConf
+
+    node = OmegaConf.structured(Config)
+    for i, part in enumerate(path):
+        if isinstance(node, ListConfig):
+            etype = node._metadata.element_type
+            if not part.isdigit() or not (isinstance(etype, type) and hasattr(etype, "__dataclass_fields__")):
+                return node, i, True
+            node = OmegaConf.structured(etype)
+            continue
+        if not isinstance(node, DictConfig) or node._is_none() or OmegaConf.get_type(node) is dict:
+            return node, i, True
+        if part not in node:
+            return node, i, False
+        child = node._get_node(part)
+        node = child if isinstance(child, (DictConfig, ListConfig)) else None
+        if node is None:
+            return None, i + 1, i + 1 < len(path)  # a leaf: nothing below it
+    return node, len(path), False
+
+
+def key_message(key: str, depth: int, keys, added: bool = False) -> str:
+    """The one message for an unknown key ``key`` whose first ``depth`` dotted parts exist and whose next part is not
+    among ``keys`` (that node's keys): the closest valid key and the valid keys of the node."""
+    import difflib
+
+    parts = key.split(".")
+    parent = ".".join(parts[:depth])
+    keys = sorted(str(k) for k in keys)
+    near = difflib.get_close_matches(parts[min(depth, len(parts) - 1)], keys, n=1, cutoff=0.5)
+    where = f"'{parent}'" if parent else "the top level"
+    msg = f"config: unknown key '{key}'" + (f": did you mean '{'.'.join(parts[:depth] + near)}'?" if near else ".")
+    msg += f" Valid keys of {where}: {', '.join(keys)}"
+    if added:
+        msg += f" ('+' cannot add keys there: the config is checked against its schema, transfer/config.py)"
+    return msg
+
+
+def unknown_key_message(key: str, added: bool = False) -> str | None:
+    """:func:`key_message` for ``key`` if the schema refuses it; None when the key is valid or lies in a part the
+    schema leaves open (``sim``, ``real``, ``ensemble_domain``, lists: only the composed config can tell there).
+    ``added``: the key came with ``+``, which cannot add keys to the closed schema."""
+    parts = key.split(".")
+    node, depth, free = _schema_node(parts)
+    if free or depth == len(parts):
+        return None
+    return key_message(key, depth, node.keys(), added)
+
+
 def check_schema(cfg) -> None:
     """Refuse keys the schema does not know, also those appended with Hydra's ``+key=value`` (which bypasses the
-    closed structured config): merge into a fresh ``Config`` and name the offending key."""
+    closed structured config): merge into a fresh ``Config``; a :class:`ConfigError` names the offending key, the
+    closest valid one and the valid keys of its node."""
     from omegaconf import OmegaConf
     from omegaconf.errors import ConfigKeyError, ValidationError
 
     try:
         OmegaConf.merge(OmegaConf.structured(Config), OmegaConf.to_container(cfg, resolve=False))
-    except (ConfigKeyError, ValidationError) as e:
+    except ConfigKeyError as e:
         key = getattr(e, "full_key", None) or "?"
-        raise ValueError(f"config: unknown key or wrong type at '{key}': {e.msg if hasattr(e, 'msg') else e}") from None
+        raise ConfigError(unknown_key_message(key) or f"config: unknown key '{key}': {getattr(e, 'msg', e)}") \
+            from None
+    except ValidationError as e:
+        key = getattr(e, "full_key", None) or "?"
+        raise ConfigError(f"config: wrong type at '{key}': {getattr(e, 'msg', e)}") from None
+
+
+def check_inputs(cfg) -> None:
+    """The input files a job names exist, before anything is simulated or learned: ``real.path`` (each of a comma
+    list), ``adviser.uri`` folders (for an arm with advisers), ``transfer.calibration.logs`` (when calibrating);
+    else a :class:`ConfigError` naming the key and the path."""
+    from pathlib import Path
+
+    from .arms import get_arm
+
+    def missing(key: str, path: str, what: str = "no such file") -> None:
+        p = Path(path)
+        where = "" if p.is_absolute() else f" (relative to the working directory {Path.cwd()})"
+        raise ConfigError(f"{key}: {what}: {path}{where}")
+
+    real = cfg.get("real")
+    if real is not None and real.get("path"):
+        for part in str(real.path).split(","):
+            if part.strip() and not Path(part.strip()).is_file():
+                missing("real.path", part.strip(), "no such file" if not Path(part.strip()).is_dir() else
+                        "a folder, not a log file")
+    if cfg.get("adviser") is None or cfg.experiment.family not in ("transfer", "smoke"):
+        return
+    arms = [cfg.adviser.arm] if cfg.experiment.family == "transfer" else list(cfg.transfer.arms)
+    uses = [get_arm(a) for a in arms]
+    if cfg.adviser.uri and any(a.n_advisers != 0 for a in uses):
+        for u in str(cfg.adviser.uri).split(","):
+            u = u.strip()
+            if u and "://" not in u and not u.startswith(("runs:/", "models:/")) and \
+                    not (Path(u) / "adviser.json").is_file():
+                missing("adviser.uri", u, "no adviser folder (adviser.json) at" if not Path(u).is_dir() else
+                        "no adviser.json in the folder")
+    C = cfg.transfer.calibration
+    if str(C.mode) != "none" and not cfg.adviser.uri and any(a.n_advisers != 0 for a in uses):
+        for p in C.logs:
+            if not Path(str(p)).is_file():
+                missing("transfer.calibration.logs", str(p))
 
 
 def register() -> None:

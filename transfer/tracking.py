@@ -3,6 +3,11 @@
 The embedded default store is a sqlite file (``sqlite:///runs/mlflow.db``) with artifacts under ``runs/``; relative
 sqlite paths are resolved against the working directory, so ``mlflow ui --backend-store-uri sqlite:///runs/mlflow.db``
 run from the same place shows the runs.  Writes are retried with backoff on sqlite's "database is locked".
+
+A :class:`Tracker` is bound to one MLflow experiment; :meth:`Tracker.companion` gives the tracker of a related
+experiment (``<experiment>/<suffix>``, created on first use), so that an experiment's default view holds only runs
+that compare with each other.  New experiments are marked as model-training experiments (:data:`KIND_TAG`) and get
+a description (:data:`NOTE_TAG`) when one is given; neither is overwritten once set.
 """
 from __future__ import annotations
 
@@ -19,8 +24,14 @@ from .locks import locked
 
 log = logging.getLogger(__name__)
 
-__all__ = ["resolve_uri", "Tracker", "Run", "flatten", "sweep_tag", "sweep_filter", "tracker_from"]
+__all__ = ["resolve_uri", "Tracker", "Run", "flatten", "sweep_tag", "sweep_filter", "tracker_from", "KIND_TAG",
+           "MODEL_TRAINING", "NOTE_TAG"]
 
+#: The experiment tag MLflow's UI reads for an experiment's kind, and its value for model training (MLflow >= 3.0;
+#: the 3.18 UI takes the kind from its GenAI / Model training switch or a ``workflowType`` URL parameter instead).
+KIND_TAG, MODEL_TRAINING = "mlflow.experimentKind", "custom_model_development"
+#: The tag holding an experiment's (or a run's) description, Markdown, shown above the runs table.
+NOTE_TAG = "mlflow.note.content"
 MAX_PARAM_LEN = 6000
 PARAM_NAME_BAD = re.compile(r"[^\w.\- /:]")
 #: Characters MLflow allows in a tag key; a sweep name becomes part of one (its membership tag).
@@ -88,6 +99,7 @@ def sweep_filter(sweep: str) -> str:
     return f"tags.`{sweep_tag(sweep)}` = '1'"
 
 
+
 class Run:
     """One MLflow run being logged to (what :meth:`Tracker.run` yields).  With tracking disabled every method does
     nothing and ``run_id`` is None."""
@@ -136,56 +148,116 @@ class Run:
         if self.enabled:
             self._call(lambda: self.tracker.client.log_artifacts(self.run_id, str(folder), artifact_path))
 
+    def delete_artifacts(self, artifact_path: str) -> None:
+        """Remove the run's artifacts under ``artifact_path`` (to replace them), where the artifact store can."""
+        if self.enabled:
+            from mlflow.store.artifact.artifact_repository_registry import get_artifact_repository
+
+            repo = get_artifact_repository(self.artifact_uri(), tracking_uri=self.tracker.uri)
+            self._call(lambda: repo.delete_artifacts(artifact_path))
+
     def artifact_uri(self) -> str | None:
         return self.tracker.client.get_run(self.run_id).info.artifact_uri if self.enabled else None
 
 
 class Tracker:
     """An MLflow client bound to one store and experiment; :meth:`run` starts runs.  ``Tracker(enabled=False)`` does
-    nothing (tracking=none)."""
+    nothing (tracking=none).  ``experiment_tags``: set on the experiment where it has none of that name yet (its
+    description, saved views ...; the kind :data:`KIND_TAG` always); ``lazy``: create the experiment on first use."""
 
     def __init__(self, uri: str, experiment: str, artifact_root: str | None = None, enabled: bool = True,
-                 retries: int = 5):
+                 retries: int = 5, experiment_tags: Mapping[str, str] | None = None, lazy: bool = False,
+                 _client=None):
         self.enabled = enabled
         self.retries = retries
-        self.uri = resolve_uri(uri) if enabled else None
+        self.experiment = experiment
+        self.artifact_root = artifact_root
+        self.initial_tags = {KIND_TAG: MODEL_TRAINING, **dict(experiment_tags or {})}
+        self._experiment_id = None
+        self.uri = (uri if _client is not None else resolve_uri(uri)) if enabled else None
         if not enabled:
             return
         os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
+        if _client is not None:
+            self.client = _client
+            if not lazy:
+                self._init_experiment()
+            return
         from mlflow.tracking import MlflowClient
 
         with _store_lock(self.uri):
             self.client = MlflowClient(tracking_uri=self.uri)
             self.client.search_experiments(max_results=1)  # creates / migrates the store, under the lock
-            self._init_experiment(experiment, artifact_root)
+            if not lazy:
+                self._init_experiment()
 
-    def _init_experiment(self, experiment: str, artifact_root: str | None) -> None:
-        retries = self.retries
-        exp = _retry(lambda: self.client.get_experiment_by_name(experiment), retries)
+    @property
+    def experiment_id(self) -> str:
+        if self._experiment_id is None:
+            self._init_experiment()
+        return self._experiment_id
+
+    def _init_experiment(self) -> None:
+        if self._experiment_id is not None:
+            return
+        retries, name = self.retries, self.experiment
+        exp = _retry(lambda: self.client.get_experiment_by_name(name), retries)
         if exp is None:
-            loc = None
-            if artifact_root and "://" not in artifact_root:
-                loc = Path(artifact_root).resolve().as_uri()
-                Path(artifact_root).mkdir(parents=True, exist_ok=True)
-            elif artifact_root:
-                loc = artifact_root
+            loc, root = None, self.artifact_root
+            if root and "://" not in root:
+                loc = Path(root).resolve().as_uri()
+                Path(root).mkdir(parents=True, exist_ok=True)
+            elif root:
+                loc = root
             try:
-                self.experiment_id = _retry(lambda: self.client.create_experiment(experiment, artifact_location=loc), retries)
+                self._experiment_id = _retry(lambda: self.client.create_experiment(name, artifact_location=loc),
+                                             retries)
             except Exception:  # created concurrently by another job
-                self.experiment_id = self.client.get_experiment_by_name(experiment).experiment_id
+                self._experiment_id = self.client.get_experiment_by_name(name).experiment_id
+            have = {}
         else:
-            self.experiment_id = exp.experiment_id
+            self._experiment_id = exp.experiment_id
+            have = exp.tags
+        for k, v in self.initial_tags.items():
+            if k not in have:
+                _retry(lambda: self.client.set_experiment_tag(self._experiment_id, k, str(v)), retries)
+
+    def companion(self, suffix: str, experiment_tags: Mapping[str, str] | None = None) -> "Tracker":
+        """The tracker of the experiment ``<this experiment>/<suffix>`` in the same store (same client), created on its
+        first run: where the runs go that do not compare with this experiment's (stages, reports)."""
+        if not self.enabled:
+            return Tracker("", f"{self.experiment}/{suffix}", enabled=False)
+        return Tracker(self.uri, f"{self.experiment}/{suffix}", self.artifact_root, retries=self.retries,
+                       experiment_tags=experiment_tags, lazy=True, _client=self.client)
+
+    def experiment_tags(self) -> dict:
+        return dict(_retry(lambda: self.client.get_experiment(self.experiment_id).tags, self.retries))
+
+    def set_experiment_tags(self, tags: Mapping[str, str]) -> None:
+        for k, v in tags.items():
+            _retry(lambda: self.client.set_experiment_tag(self.experiment_id, str(k), str(v)), self.retries)
+
+    def find_runs(self, filter_string: str, max_results: int = 100) -> list:
+        """This experiment's runs matching ``filter_string``, the newest first."""
+        return _retry(lambda: self.client.search_runs([self.experiment_id], filter_string, max_results=max_results,
+                                                      order_by=["attributes.start_time DESC"]), self.retries)
 
     @contextmanager
-    def run(self, run_name: str, tags: Mapping[str, str] | None = None):
+    def run(self, run_name: str, tags: Mapping[str, str] | None = None, run_id: str | None = None):
         """A new run, as a :class:`Run` handle: ``with tracker.run(name, tags) as run: run.log_metrics(...)``.  It
-        ends FINISHED; FAILED (with ``traceback.txt``) if the block raises; KILLED on SIGTERM / Ctrl-C."""
+        ends FINISHED; FAILED (with ``traceback.txt``) if the block raises; KILLED on SIGTERM / Ctrl-C.  ``run_id``:
+        reopen that run instead (RUNNING again, renamed, tags added) to update it."""
         if not self.enabled:
             yield Run(self, None)
             return
-        r = _retry(lambda: self.client.create_run(self.experiment_id, run_name=run_name, tags=dict(tags or {})),
-                   self.retries)
-        handle = Run(self, r.info.run_id)
+        if run_id is None:
+            r = _retry(lambda: self.client.create_run(self.experiment_id, run_name=run_name, tags=dict(tags or {})),
+                       self.retries)
+            handle = Run(self, r.info.run_id)
+        else:
+            handle = Run(self, run_id)
+            _retry(lambda: self.client.update_run(run_id, status="RUNNING", name=run_name), self.retries)
+            handle.set_tags(dict(tags or {}))
         try:
             yield handle
         except BaseException as e:
@@ -212,8 +284,9 @@ class Tracker:
         self.existing(run_id).set_tags({sweep_tag(sweep): "1"})
 
 
-def tracker_from(settings, experiment: str) -> Tracker:
+def tracker_from(settings, experiment: str, experiment_tags: Mapping[str, str] | None = None) -> Tracker:
     """The Tracker of a ``tracking`` settings object (``transfer.config.TrackingConfig``: uri, experiment_name,
-    artifact_root, enabled, retries) for ``experiment`` (unless the settings name their own)."""
+    artifact_root, enabled, retries) for ``experiment`` (unless the settings name their own); ``experiment_tags``:
+    set where the experiment has none of that name yet."""
     return Tracker(settings.uri, settings.experiment_name or experiment, settings.artifact_root,
-                   enabled=settings.enabled, retries=settings.retries)
+                   enabled=settings.enabled, retries=settings.retries, experiment_tags=experiment_tags)

@@ -19,12 +19,15 @@ RESUMABLE = ("pulses", "transfer", "create_multilayer")  # families whose job is
 
 
 def run(cfg, out_dir: Path) -> dict:
-    from ..config import check_schema
+    """Check the config against the schema and its input files exist (``transfer.config``), then run the family's
+    experiment (unless ``resume`` finds its result in the tracking store)."""
+    from ..config import ConfigError, check_inputs, check_schema
 
     check_schema(cfg)
     family = cfg.experiment.family
     if family not in FAMILIES:
-        raise ValueError(f"experiment.family: unknown family '{family}' (known: {sorted(FAMILIES)})")
+        raise ConfigError(f"experiment.family: unknown family '{family}' (known: {sorted(FAMILIES)})")
+    check_inputs(cfg)
     if cfg.resume and cfg.tracking.enabled and family in RESUMABLE:
         done = _finished_before(cfg, Path(out_dir))
         if done is not None:

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
+from .. import dashboard
 from ..evaluation import ideal_prediction, learning_curve, nrmse, summarize_curve, valid_mask
 from ..plots import plot_learning_curves, plot_predictions
 from ..provenance import git_commit
@@ -26,7 +27,10 @@ from ..tracking import Tracker, flatten, sweep_tag, tracker_from
 log = logging.getLogger(__name__)
 
 __all__ = ["build_topology", "learn", "Learned", "evaluate", "checkpoints_of", "run_tags", "write_outputs",
-           "log_results", "log_outcome", "run_topology_experiment", "tracker_for", "sweep_name"]
+           "log_results", "log_outcome", "run_topology_experiment", "tracker_for", "stage_tracker", "sweep_name",
+           "run_name", "run_params", "summary_means", "gvf_table"]
+
+FILE_ONLY = {"console": False}  # ``extra`` of a log record kept out of the console (transfer.console)
 
 
 def build_topology(cfg, recorded, signal_ranges) -> Topology:
@@ -109,8 +113,179 @@ def sweep_name(cfg) -> str:
 
 
 def tracker_for(cfg, name: str | None = None) -> Tracker:
-    """The Tracker of ``cfg.tracking`` for this experiment (or ``name``)."""
-    return tracker_from(OmegaConf.to_object(cfg.tracking), name or cfg.experiment.name)
+    """The Tracker of ``cfg.tracking`` for this experiment (or ``name``): the experiment of comparable runs, described
+    (``transfer.dashboard``) when it is created."""
+    settings = OmegaConf.to_object(cfg.tracking)
+    exp = settings.experiment_name or name or cfg.experiment.name
+    note = dashboard.experiment_note(exp, str(cfg.experiment.description), str(cfg.experiment.family))
+    return tracker_from(settings, exp, dashboard.experiment_tags(note))
+
+
+def stage_tracker(tracker: Tracker) -> Tracker:
+    """Where the runs go that a job's comparable run is made from, or that select for it: ``<experiment>/stages``."""
+    return tracker.companion(dashboard.STAGES, dashboard.experiment_tags(dashboard.stages_note(tracker.experiment)))
+
+
+#: Overrides that never name what a run differs in: where output goes, how it is tracked, the sweep itself, the
+#: experiment (it is the MLflow experiment), the seed and the arm (every name has them).
+_NAMELESS = ("hydra", "experiment", "seed", "adviser", "adviser.arm", "transfer.sweep", "progress", "resume", "paths",
+             "tracking", "plot")
+_SYMBOL = {"learner.alpha": "α", "learner.lam": "λ"}
+
+
+def _job_overrides() -> tuple[list, bool]:
+    """This job's overrides (Hydra's parsed ``Override``s) that name a difference, and whether they come from a
+    sweep (then only the swept ones, with all their values, from the sweep's ``multirun.yaml``)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+        from hydra.types import RunMode
+
+        hc = HydraConfig.get()
+    except (ValueError, ImportError):
+        return [], False
+    parser = OverridesParser.create()
+    keep = lambda o: not any(o.key_or_group == k or o.key_or_group.startswith(k + ".") or  # noqa: E731
+                             o.key_or_group.startswith(k + "/") for k in _NAMELESS)
+    if hc.mode == RunMode.MULTIRUN:
+        for folder in (Path(hc.runtime.output_dir).parent, Path(hc.sweep.dir)):
+            f = folder / "multirun.yaml"
+            if f.exists():
+                task = OmegaConf.load(f).hydra.overrides.task
+                return [o for o in parser.parse_overrides(list(task)) if o.is_sweep_override() and keep(o)], True
+        return [], True
+    return [o for o in parser.parse_overrides(list(hc.overrides.task)) if keep(o)], False
+
+
+def _stem_prefix(paths) -> str:
+    """The common prefix of the file stems, cut at a '_' or '-' (``LightBump_`` of ``LightBump_R3_wall_1`` ...)."""
+    stems = [Path(p).stem for p in paths]
+    if len(set(stems)) < 2:
+        return ""
+    pre = stems[0]
+    for s in stems[1:]:
+        while not s.startswith(pre):
+            pre = pre[:-1]
+    cut = max(pre.rfind("_"), pre.rfind("-"))
+    return pre[:cut + 1] if cut >= 0 else ""
+
+
+def run_name(cfg, lead: str, selection_for: str = "") -> str:
+    """A short run name that shows what differs: ``lead`` (the arm, or the experiment), then what the sweep varies
+    (in a single run: what the command line set) but the seed, then the seed -- ``frozen·R3_wall_1·α0.3·s0``.  Real
+    logs by their file stem (without the prefix the sweep's logs share), ``learner.alpha``/``lam`` as α/λ, a config
+    group by its option, anything else as ``key=value``; ``selection_for``: a nested selection run's held-out log.
+    ``tracking.run_name`` replaces it."""
+    if cfg.tracking.get("run_name"):
+        return str(cfg.tracking.run_name) + (f"·for:{Path(selection_for).stem}" if selection_for else "")
+    parts = [lead]
+    overrides, _ = _job_overrides()
+    for o in overrides:
+        key = o.key_or_group
+        if key == "real.path":
+            values = list(o.sweep_string_iterator()) if o.is_sweep_override() else [o.get_value_element_as_str()]
+            pre = _stem_prefix(values)
+            parts.append(Path(str(cfg.real.path)).stem[len(pre):] if pre else Path(str(cfg.real.path)).stem)
+            continue
+        value = OmegaConf.select(cfg, key.replace("/", "."), default=None) if o.is_sweep_override() else             o.get_value_element_as_str()
+        if key in _SYMBOL:
+            parts.append(f"{_SYMBOL[key]}{OmegaConf.select(cfg, key)}")
+        elif "." not in key:  # a config group (learner=autostep, sim/domain=calibrated): its option
+            choice = _choice(key)
+            parts.append(choice if choice else f"{key}={value}")
+        else:
+            text = str(value)
+            parts.append(f"{key.rsplit('.', 1)[-1]}={Path(text).stem if '/' in text else text}")
+    parts.append(f"s{cfg.seed}")
+    if selection_for:
+        parts.append(f"for:{Path(selection_for).stem}")
+    return "·".join(parts)
+
+
+def _choice(group: str) -> str | None:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return str(HydraConfig.get().runtime.choices.get(group))
+    except (ValueError, ImportError):
+        return None
+
+
+_OUTPUT_ONLY = ("hydra", "paths", "tracking", "progress", "resume", "plot")  # where output goes, not what was run
+
+
+def _learner_params(node: dict) -> dict:
+    """A learner's settings without those of the step-size rule or algorithm it does not use."""
+    node = dict(node)
+    if node.get("step_size") != "autostep":
+        node.pop("meta_rate", None)
+        node.pop("tau", None)
+    if node.get("algorithm") != "gtd":
+        node.pop("beta", None)
+    return node
+
+
+def run_params(cfg, arm=None) -> dict:
+    """The params of a job's comparable run: the resolved config (config.yaml keeps all of it) without what does not
+    apply to it -- the output and tracking settings, the parts of other experiment families, and for a transfer
+    ``arm`` (``transfer.arms.Arm``) the simulator, ensemble, bank and calibration settings of arms it is not, the
+    advisers' settings where it has none or loads them (``adviser.uri``), a learner's settings of step-size rules and
+    algorithms it does not use."""
+    c = OmegaConf.to_container(cfg, resolve=True)
+    for k in _OUTPUT_ONLY:
+        c.pop(k, None)
+    c["learner"] = _learner_params(c["learner"])
+    if arm is None:  # a topology experiment
+        for k in ("transfer", "adviser", "ensemble_domain") + (() if c["experiment"]["family"] == "pulses" else
+                                                               ("pulses",)):
+            c.pop(k, None)
+        for k in ("sim", "real"):
+            if c.get(k) is None:
+                c.pop(k, None)
+        return flatten(c)
+    c.pop("topology", None)
+    c.pop("pulses", None)
+    T, A = c["transfer"], c["adviser"]
+    T.pop("arms", None)  # experiment=smoke's list of arms
+    loads = bool(A.get("uri"))
+    trains = arm.n_advisers != 0 and not loads and c.get("sim") is not None
+    if not trains:
+        for k in ("sim_duration_s", "sim_sessions", "session_variation", "calibration"):
+            T.pop(k, None)
+        c.pop("sim", None)
+        c.pop("ensemble_domain", None)
+    else:
+        if arm.sim_domain == "ensemble":
+            c["sim"].pop("domain", None)  # the ensemble's members learn in ensemble_domain instead
+        else:
+            c.pop("ensemble_domain", None)
+        if T["calibration"].get("mode", "none") == "none":
+            T["calibration"] = {"mode": "none"}
+    if arm.n_advisers == 0:
+        c["adviser"] = {"arm": A["arm"]}
+    elif loads:
+        c["adviser"] = {k: A[k] for k in ("arm", "uri", "tiles")}
+    else:
+        A.pop("uri", None)
+        A["learner"] = _learner_params(A["learner"])
+        if arm.n_advisers != "ensemble_size":
+            A.pop("ensemble_size", None)
+        if not arm.bank:
+            A.pop("bank", None)
+    if c.get("real") is None:
+        c.pop("real", None)
+    return flatten(c)
+
+
+def summary_means(metrics: Mapping[str, float]) -> dict:
+    """``<metric>_mean``: the mean over the evaluated GVFs of ``nrmse/<gvf>``, ``auc_nrmse/<gvf>`` and
+    ``jumpstart_nrmse/<gvf>`` (finite values; those with none left out): one number per run to compare runs by."""
+    out = {}
+    for prefix in ("nrmse", "auc_nrmse", "jumpstart_nrmse"):
+        vals = [float(v) for k, v in metrics.items() if k.startswith(prefix + "/") and np.isfinite(v)]
+        if vals:
+            out[f"{prefix}_mean"] = float(np.mean(vals))
+    return out
 
 
 def run_tags(cfg, extra: Mapping[str, str] | None = None) -> dict:
@@ -162,24 +337,75 @@ def write_outputs(cfg, out_dir: Path, topology: Topology, table: Mapping[str, np
 
 
 def log_results(run, metrics: Mapping[str, float], details: Mapping, files: Sequence[Path]) -> None:
-    """Every learning-curve point (``curve/nrmse/<gvf>``), the finite summary metrics and the output files."""
+    """Every learning-curve point (``curve/nrmse/<gvf>``), the finite summary metrics with their means over the GVFs
+    (:func:`summary_means`) and the output files."""
     run.log_points((f"curve/nrmse/{n}", float(y), int(s)) for n, d in details.items()
                    for s, y in zip(d["curve"].steps, d["curve"].nrmse))
-    run.log_metrics({k: v for k, v in metrics.items() if np.isfinite(v)})
+    run.log_metrics({k: v for k, v in {**metrics, **summary_means(metrics)}.items() if np.isfinite(v)})
     for p in files:
         run.log_artifact(p)
 
 
-def log_outcome(cfg, run, metrics: Mapping[str, float], out_dir: Path, learned: Learned) -> None:
-    """The end-of-job lines: where the run, the plot and the summary are, and the headline GVFs' errors."""
-    log.info("%s: learned %d GVFs over %d steps in %.1f s", cfg.experiment.name, len(learned.result.names),
-             learned.Y.shape[0], learned.seconds)
+#: The GVF names of the table header this process printed last (a sweep's jobs print it once).
+_shown_header: list = []
+
+
+def gvf_table(label: str, metrics: Mapping[str, float], width: int = 118) -> tuple[str, str]:
+    """Every evaluated GVF's NRMSE (second half) as a row of a table, its header the GVF names: ``(header, row)``,
+    the row ending with ``label`` (so that the values of a sweep's jobs line up under one header whatever their
+    names).  Where the names do not fit in ``width`` characters the header and the row wrap into blocks and each job
+    prints both."""
+    names = [k.split("/", 1)[1] for k in metrics if k.startswith("nrmse/")]
+    widths = [max(len(n), 5) + 1 for n in names]
+    blocks, cur, used = [], [], 0
+    for n, w in zip(names, widths):
+        if cur and used + w > width:
+            blocks.append(cur)
+            cur, used = [], 0
+        cur.append((n, w))
+        used += w
+    blocks.append(cur)
+    heads, rows = [], []
+    for i, b in enumerate(blocks):
+        heads.append("".join(f"{n:<{w}}" for n, w in b))
+        rows.append("".join(f"{metrics['nrmse/' + n]:<{w}.3f}" for n, w in b))
+    tail = " NRMSE over the second half of each job:"
+    if len(blocks) == 1:
+        return heads[0] + tail, rows[0] + " " + label
+    lines = [x for h, r in zip(heads, rows) for x in (h, r)]
+    lines[0] += tail
+    lines[1] += " " + label
+    return "", "\n".join(lines)
+
+
+def log_outcome(cfg, run, metrics: Mapping[str, float], out_dir: Path, learned: Learned, name: str = "") -> None:
+    """The end of a job: on the console a row of every evaluated GVF's error under their names (:func:`gvf_table`;
+    the names once per sweep), ending with the job's number in a sweep and its run name, and for a single job where
+    its outputs are; in the job's log file all of it and the MLflow run."""
+    num, multirun = _job_number()
+    label = (f"#{num} " if multirun else "") + (name or cfg.experiment.name)
+    header, row = gvf_table(label, metrics)
+    if header:
+        log.info("%s", header, extra=None if _shown_header != [header] else FILE_ONLY)
+        _shown_header[:] = [header]
+    log.info("%s", row)
+    where = (f"{len(learned.result.names)} GVFs over {learned.Y.shape[0]} steps in {learned.seconds:.1f} s; outputs "
+             f"in {out_dir} (summary.json, plots, predictions.parquet)")
+    log.info("%s", where, extra=FILE_ONLY if multirun else None)
     if run.enabled:
-        log.info("MLflow run %s in %s; artifacts at %s", run.run_id, run.tracker.uri, run.artifact_uri())
-    log.info("summary: %s", Path(out_dir) / "summary.json")
-    for n in cfg.experiment.headline:
-        if f"nrmse/{n}" in metrics:
-            log.info("  NRMSE (second half) %-16s %.4f   AUC %.4f", n, metrics[f"nrmse/{n}"], metrics[f"auc_nrmse/{n}"])
+        log.info("MLflow run %s (%s) in %s; artifacts at %s", run.run_id, name, run.tracker.uri, run.artifact_uri(),
+                 extra=FILE_ONLY)
+
+
+def _job_number() -> tuple[int, bool]:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        hc = HydraConfig.get()
+        return int(hc.job.num), hc.mode == RunMode.MULTIRUN
+    except (ValueError, ImportError, TypeError):
+        return 0, False
 
 
 def run_topology_experiment(cfg, table: Mapping[str, np.ndarray], signal_ranges, out_dir: Path,
@@ -190,13 +416,14 @@ def run_topology_experiment(cfg, table: Mapping[str, np.ndarray], signal_ranges,
     topology.check_table(table)  # NaN / missing signals stop here, before any learning
     tracker = tracker_for(cfg)
     ev = cfg.evaluation
-    with tracker.run(cfg.tracking.run_name or f"{cfg.experiment.name}-seed{cfg.seed}", run_tags(cfg, extra_tags)) as run:
-        run.log_params(flatten(OmegaConf.to_container(cfg, resolve=True)))
+    name = run_name(cfg, cfg.experiment.name)
+    with tracker.run(name, run_tags(cfg, extra_tags)) as run:
+        run.log_params(run_params(cfg))
         learned = learn(topology, table, progress=cfg.progress)
         metrics, details = evaluate(topology, table, learned.Y, ev.window, checkpoints_of(cfg), ev.eps_tail)
         metrics.update(learned.metrics())
         files = write_outputs(cfg, out_dir, topology, table, learned, metrics, details, run.run_id, tracker.uri)
         log_results(run, metrics, details, files)
-    log_outcome(cfg, run, metrics, out_dir, learned)
+    log_outcome(cfg, run, metrics, out_dir, learned, name)
     metrics["_summary_path"] = str(Path(out_dir) / "summary.json")
     return metrics

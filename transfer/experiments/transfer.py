@@ -2,7 +2,7 @@
 
 The pipeline is the library room ``transfer.sim2real``; this module reads the config (``transfer.config``'s
 ``transfer_inputs`` / ``adviser_plan``), loads the real log and composes the stages, each its own MLflow run (tag
-``stage``):
+``stage``; the ``real`` run in the experiment, the others in ``<experiment>/stages``: ``transfer.dashboard``):
 
 1. ``simulate``: the simulated sessions an adviser learns from, cached under ``runs/cache/`` (``transfer.simcache``);
 2. ``adviser``: GVFs for the questions learn on the sim logs, on features of signals that exist in both sim and real
@@ -33,8 +33,9 @@ from ..evaluation import nrmse
 from ..provenance import git_commit
 from ..sim2real import arm_topology, calibration_variants, obtain_advisers, question_table
 from ..sim2real.diagnostics import adviser_ids, advice, bank_summary, weight_points, zero_shot_metrics
-from ..tracking import flatten, sweep_tag
-from .common import evaluate, learn, log_outcome, log_results, run_tags, sweep_name, tracker_for, write_outputs
+from ..tracking import sweep_tag
+from .common import (evaluate, learn, log_outcome, log_results, run_name, run_params, run_tags, stage_tracker,
+                     sweep_name, tracker_for, write_outputs)
 
 log = logging.getLogger(__name__)
 
@@ -137,7 +138,8 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
                 selection_for: str) -> dict:
     T = cfg.transfer
     base = {"real_log": path.name, "log_role": T.log_role, "selection_for": selection_for}
-    advisers, calibration = obtain_advisers(inputs, plan, tracker, stage_tags(cfg, inputs, plan, "adviser", base),
+    stages = stage_tracker(tracker)  # the stages and the selection runs: <experiment>/stages (transfer.dashboard)
+    advisers, calibration = obtain_advisers(inputs, plan, stages, stage_tags(cfg, inputs, plan, "adviser", base),
                                             exclude=exclude)
     topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
     topo.check_table(table)
@@ -145,10 +147,9 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
     ev = cfg.evaluation
     tags = {k: v for k, v in stage_tags(cfg, inputs, plan, "real", {**base, **calibration.tags()}).items()
             if k != "experiment"}
-    name = f"{inputs.setting}-{inputs.arm.name}-{path.stem}-seed{cfg.seed}" + (
-        f"-for-{Path(selection_for).stem}" if selection_for else "")
-    with tracker.run(name, _selection_tags(run_tags(cfg, tags), selection_for)) as run:
-        run.log_params(flatten(OmegaConf.to_container(cfg, resolve=True)))
+    name = run_name(cfg, inputs.arm.name, selection_for)
+    with (stages if selection_for else tracker).run(name, _selection_tags(run_tags(cfg, tags), selection_for)) as run:
+        run.log_params(run_params(cfg, inputs.arm))
         learned = learn(topo, table, hordes, progress=cfg.progress)
         metrics, details = evaluate(topo, table, learned.Y, ev.window, checkpoints_s(cfg, t), ev.eps_tail,
                                     only=real_names)
@@ -169,7 +170,7 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
         log_results(run, metrics, details, files)
         steps, mean_curve = mean_learning_curve(details)
         run.log_points(("curve/nrmse_mean", float(y), int(s)) for s, y in zip(steps, mean_curve))
-    log_outcome(cfg, run, metrics, out_dir, learned)
+    log_outcome(cfg, run, metrics, out_dir, learned, name)
     metrics["_summary_path"] = str(Path(out_dir) / "summary.json")
     return metrics
 
