@@ -484,8 +484,8 @@ ROWS = [
     # Hydra's own hint for an unknown key ("use +learner.lamda=0.5") leads to a run that silently ignores the key.
     Row("config-unknown-key-appended-with-plus",  # Hydra lets '+key' through its closed schema; the run refuses it
         lambda tmp, c: _run_app(c, tmp, "+learner.lamda=0.5", *_small(tmp)),
-        ValueError, r"^config: unknown key or wrong type at 'learner\.lamda': Key 'lamda' not in 'LearnerDef'\n"
-                    r"    full_key: learner\.lamda\n    reference_type=LearnerDef\n    object_type=LearnerDef$"),
+        ValueError, r"^config: unknown key 'learner\.lamda': did you mean 'learner\.lam'\? Valid keys of 'learner': "
+                    r"algorithm, alpha, beta, dtype, form, lam, meta_rate, step_size, tau, trace$"),
     # 11. more that users hit
     Row("parquet-empty-file",
         lambda tmp, c: load_log(_file(tmp / "empty.parquet", b"")),
