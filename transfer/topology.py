@@ -8,6 +8,14 @@ the current outputs of the layers before it.
 
 GVF names are ``<group>_<timescale in steps>``, e.g. ``primary_s1_2``.
 
+Off-policy GVFs (a question about a target policy pi other than the behaviour mu): a group names the recorded column
+``rho`` holding rho_t = pi(A_t | S_t) / mu(A_t | S_t) (``transfer.policies``), and the layer's learner must be GTD(lambda)
+(``learner.algorithm=gtd``): a TD(lambda) layer that learns is refused, since on-policy TD on off-policy data learns
+about the behaviour, not pi (and may diverge).  Row t of the column is the ratio of the action that led from step t - 1
+to step t (the log's convention: row t's ``action`` and ``mu`` belong to that transition), so the update on
+phi_{t-1} -> phi_t with cumulant c_t takes rho from row t, as it takes c_t.  Frozen layers (alpha = 0) only predict
+and need no rho; mixture layers (Hedge: on-policy bootstrapped targets) refuse off-policy groups.
+
 Ranges for tile coding: a feature signal without explicit ``low``/``high`` takes the range of the recorded signal
 (``signal_ranges``) or, for a GVF output, the range its prediction can take: the target's range times
 1 / (1 - gamma) for a cumulative GVF, the target's range for an instantaneous one.
@@ -57,6 +65,9 @@ class GroupDef:
     target: str
     timescales: List[float] = field(default_factory=list)  # in steps, n = 1 / (1 - gamma)
     gammas: Optional[List[float]] = None  # alternatively the gammas themselves
+    # off-policy: the recorded column of rho_t = pi(A_t|S_t) / mu(A_t|S_t) for the group's target policy (None:
+    # on-policy, rho = 1); GVFs whose groups name the same column share an eligibility trace in a GTD learner
+    rho: Optional[str] = None
 
 
 @dataclass
@@ -99,7 +110,9 @@ class LayerDef:
     alpha: Optional[float] = None
     form: Optional[str] = None
     # a prior per GVF: outputs of earlier layers (one per GVF of this layer, in order) added to the prediction with
-    # a weight that starts at `prior_weight` and learns by TD(lambda): y = w a + theta^T phi (see OnlineRun)
+    # a weight that starts at `prior_weight` and learns by TD(lambda): y = w a + theta^T phi (see OnlineRun).  An
+    # off-policy GVF (its group has `rho`) holds its prior's weight at `prior_weight`: theta then learns the residual
+    # v_pi - w a by exact GTD(lambda) (OnlineRun._prior_update says why a learned w would not be)
     prior: List[str] = field(default_factory=list)
     prior_weight: float = 1.0
     # set for a combining layer (no features, no learner): its GVFs combine earlier outputs (MixtureDef)
@@ -123,6 +136,7 @@ class _GVF:
     target: str
     gamma: float
     form: str
+    rho: Optional[str] = None  # the rho column of an off-policy GVF
 
 
 @dataclass
@@ -202,6 +216,7 @@ class Topology:
             self.layer_learners.append(self._layer_learner(L))
             self.specs.append(None if L.mixture is not None else self._build_features(li, L, fd))
             self.layer_gvfs.append(self._build_gvfs(li, L))
+            self._check_policies(li, L)
             self._check_prior(li, L)
             self._check_mixture(li, L)
         self.names = [g.name for g in self.gvfs]
@@ -295,11 +310,42 @@ class Topology:
                 if any(x.name == name for x in self.gvfs):
                     raise TopologyError(f"{gw}: GVF name '{name}' is used twice")
                 members.append(len(self.gvfs))
-                self.gvfs.append(_GVF(name, li, g.target, float(gm), lr.form))
+                self.gvfs.append(_GVF(name, li, g.target, float(gm), lr.form, g.rho))
                 self._out_layer[name] = li
                 k = 1.0 / (1.0 - gm)
                 self.ranges[name] = (min(lo * k, lo), max(hi * k, hi)) if lr.form == "cumulative" else (lo, hi)
         return members
+
+    def _check_policies(self, li: int, L: LayerDef) -> None:
+        """Off-policy groups: their rho column is recorded; a layer that learns them is GTD(lambda); no mixture."""
+        off = [g for g in L.groups if g.rho is not None]
+        if not off:
+            return
+        for g in off:
+            gw = f"topology: layer '{L.name}' group '{g.name}'"
+            if not isinstance(g.rho, str) or not g.rho:
+                raise TopologyError(f"{gw}: rho must name a recorded column of importance-sampling ratios, got {g.rho!r}")
+            if g.rho not in self.recorded and self._learns_off_policy(li):  # a frozen layer only predicts
+                raise TopologyError(f"{gw}: its rho column '{g.rho}' is not a recorded signal (recorded signals: "
+                                    f"{self.recorded})")
+        g = off[0]
+        if L.mixture is not None:
+            raise TopologyError(f"topology: mixture layer '{L.name}' group '{g.name}' is off-policy (rho '{g.rho}'): "
+                                f"a mixture's bootstrapped targets are on-policy; combine on-policy GVFs only")
+        lr = self.layer_learners[li]
+        if lr.algorithm != "gtd" and np.any(np.asarray(lr.alpha, dtype=float) != 0):
+            raise TopologyError(f"topology: layer '{L.name}' group '{g.name}' asks an off-policy question (rho column "
+                                f"'{g.rho}') but the layer learns with learner.algorithm={lr.algorithm!r}, which is "
+                                f"on-policy TD(lambda): it would learn about the behaviour, not the target policy (and "
+                                f"may diverge); use learner=gtd (learner.algorithm=gtd)")
+
+    def off_policy(self, li: int) -> bool:
+        """Whether layer ``li`` has an off-policy group (a rho column)."""
+        return any(g.rho is not None for g in self.layers[li].groups)
+
+    def gvf_rho(self, j: int) -> Optional[str]:
+        """The rho column of GVF ``j`` (None: on-policy)."""
+        return self.gvfs[j].rho
 
     def _check_prior(self, li: int, L: LayerDef) -> None:
         if not L.prior:
@@ -345,6 +391,8 @@ class Topology:
                                 "half_life": L.mixture.half_life}
             else:
                 d["features"] = self.specs[i].describe()
+            if self.off_policy(i):  # only then: the descriptions (cache keys) of on-policy layers stay as they were
+                d["rho"] = [self.gvfs[j].rho for j in self.layer_gvfs[i]]
             out.append(d)
         return out
 
@@ -377,7 +425,9 @@ class Topology:
             out.append(make_learner(self.specs[li].n_features, np.array([self.gvfs[j].gamma for j in members]),
                                     lam=lr.lam, alpha=lr.alpha, trace=lr.trace, form=lr.form, dtype=np.dtype(lr.dtype),
                                     names=[self.gvfs[j].name for j in members], step_size=lr.step_size,
-                                    meta_rate=lr.meta_rate, tau=lr.tau, algorithm=lr.algorithm, beta=lr.beta))
+                                    meta_rate=lr.meta_rate, tau=lr.tau, algorithm=lr.algorithm, beta=lr.beta,
+                                    policies=[self.gvfs[j].rho or "behaviour" for j in members]
+                                    if lr.algorithm == "gtd" else None))
         return out
 
     def check_table(self, table: Mapping[str, np.ndarray]) -> int:
@@ -405,7 +455,15 @@ class Topology:
         """The recorded signals the topology reads (features and targets), sorted."""
         used = {fs.name for L in self.layers if L.mixture is None for fs in L.features.signals if fs.name in self.recorded}
         used |= {g.target for g in self.gvfs if g.target in self.recorded}
+        used |= {g.rho for li, L in enumerate(self.layers) if self._learns_off_policy(li) for g in L.groups
+                 if g.rho is not None}
         return sorted(used)
+
+    def _learns_off_policy(self, li: int) -> bool:
+        """Layer ``li`` learns (not a mixture, alpha not all 0) and has off-policy groups: it reads rho."""
+        L = self.layers[li]
+        return L.mixture is None and self.off_policy(li) and bool(
+            np.any(np.asarray(self.layer_learners[li].alpha, dtype=float) != 0))
 
     def online(self, hordes: Optional[list] = None) -> "OnlineRun":
         """Learn one sample at a time (e.g. live from a robot): ``run = topology.online(); y_t = run.step(values)``."""
@@ -490,6 +548,13 @@ class OnlineRun:
             self._steppers.append(None if offline else spec.stepper())
             recorded_targets = table is not None and not any(nm in col for nm in targets)
             self._cum_rows.append(np.stack([table[nm] for nm in targets], axis=1) if recorded_targets else None)
+        # off-policy layers that learn: per GVF its rho column (None: on-policy, rho = 1); with a table, the rows
+        self._rho_cols = [[topo.gvfs[j].rho for j in topo.layer_gvfs[li]] if topo._learns_off_policy(li) else None
+                          for li in range(len(topo.layers))]
+        self._rho_rows = [None if cols is None or table is None else
+                          np.stack([np.asarray(table[n], dtype=np.float64) if n is not None else
+                                    np.ones(len(next(iter(table.values())))) for n in cols], axis=1)
+                          for cols in self._rho_cols]
         self._table = table
         self._x = [None] * len(topo.layers)
         self.y = np.zeros(len(topo.names))
@@ -503,10 +568,11 @@ class OnlineRun:
             g = np.array([topo.gvfs[j].gamma for j in members])
             beta = np.ones_like(g) if topo.gvfs[members[0]].form == "cumulative" else 1.0 - g
             h = hordes[li]
+            learns = np.array([topo.gvfs[j].rho is None for j in members])  # off-policy: w held at prior_weight
             self._prior.append({"idx": np.array([col[n] for n in L.prior], dtype=np.intp), "gamma": g, "beta": beta,
                                 "rho": g * np.asarray(h.lam, dtype=float), "alpha": np.asarray(h.alpha, dtype=float),
                                 "w": np.full(len(members), float(L.prior_weight)), "e": np.zeros(len(members)),
-                                "a": np.zeros(len(members))})
+                                "a": np.zeros(len(members)), "learns": None if learns.all() else learns})
 
     def _value(self, values, name):
         if self._table is not None:
@@ -517,18 +583,25 @@ class OnlineRun:
             raise TopologyError(f"topology: step {self.t}: the sample lacks signal '{name}' (needs "
                                 f"{self.topology.used_signals()})") from None
 
-    def _prior_update(self, pr: dict, h, x, c, a_t, li: int) -> None:
+    def _prior_update(self, pr: dict, h, x, c, a_t, li: int, rho=None) -> None:
         r"""One TD(lambda) step of V_t = w a_t + theta^T phi_t on the transition t-1 -> t (a linear learner over the
         features [phi, a] whose weight on the real-valued prior starts at ``prior_weight``).  The TD error of V is
         delta = beta c_t + gamma V(t) - V(t-1) (Eqs. 1-2); with w held at w_{t-1} it is the TD error of
         theta^T phi with the cumulant c' = c_t + (gamma w a_t - w a_{t-1}) / beta, so the layer's learner updates
         theta exactly (its own traces, Eqs. 3-4) and returns delta; then the prior's weight, with its own
         accumulating trace and the step size alpha / max(1, ||phi_{t-1}||_0) of one more feature:
-        e_w = gamma lambda e_w + alpha_t a_{t-1},  w += delta e_w."""
+        e_w = gamma lambda e_w + alpha_t a_{t-1},  w += delta e_w.
+
+        Off-policy GVFs (``rho`` given, GTD(lambda)): w stays at ``prior_weight``.  With w fixed, theta^T phi learns the
+        residual v_pi - w a, whose cumulant is c' above: GTD(lambda) on c' and rho_t is exact GTD(lambda) for V.  A
+        learned w would make a one of the features of GTD's gradient correction, -gamma (1 - lambda) (e^T u) x_{t+1}
+        and u's (u^T x_t) x_t with u the secondary weights over [phi, a]: terms the layer's GTDHorde cannot take from
+        outside, so updating w by the TD rule above next to GTD's theta would be neither algorithm."""
         w, a_prev = pr["w"], pr["a"]
-        delta = h.update(self._x[li], x, c + (pr["gamma"] * w * a_t - w * a_prev) / pr["beta"])
+        c_prior = c + (pr["gamma"] * w * a_t - w * a_prev) / pr["beta"]
+        delta = h.update(self._x[li], x, c_prior) if rho is None else h.update(self._x[li], x, c_prior, rho)
         pr["e"] = pr["rho"] * pr["e"] + pr["alpha"] / max(1, len(self._x[li])) * a_prev
-        pr["w"] = w + delta * pr["e"]
+        pr["w"] = w + delta * pr["e"] if pr["learns"] is None else np.where(pr["learns"], w + delta * pr["e"], w)
 
     def step(self, values: Optional[Mapping[str, float]]) -> np.ndarray:
         self.t += 1
@@ -555,10 +628,13 @@ class OnlineRun:
             if self.t > 0 and not self._frozen[li]:
                 c = self._cum_rows[li][self.t] if self._cum_rows[li] is not None else np.array(
                     [y[k] if is_gvf else self._value(values, k) for is_gvf, k in self._cumulants[li]], dtype=np.float64)
-                if pr is None:
+                rho = self._rho(li, values)  # rho_t of the transition t-1 -> t (row t's action), per GVF
+                if pr is not None:
+                    self._prior_update(pr, h, x, c, y[pr["idx"]], li, rho)
+                elif rho is None:
                     h.update(self._x[li], x, c)  # theta_{t-1} -> theta_t on phi_{t-1}, phi_t, c_t
                 else:
-                    self._prior_update(pr, h, x, c, y[pr["idx"]], li)
+                    h.update(self._x[li], x, c, rho)  # GTD(lambda) with importance sampling
             y[self._members[li]] = h.predict(x)  # y_t = theta_t^T phi_t
             if pr is not None:
                 a_t = y[pr["idx"]]
@@ -567,6 +643,15 @@ class OnlineRun:
             self._x[li] = x
         self.y = y
         return y
+
+    def _rho(self, li: int, values) -> Optional[np.ndarray]:
+        """rho_t per GVF of an off-policy layer (1 for its on-policy GVFs); None for an on-policy layer."""
+        cols = self._rho_cols[li]
+        if cols is None:
+            return None
+        if self._rho_rows[li] is not None:
+            return self._rho_rows[li][self.t]
+        return np.array([1.0 if n is None else self._value(values, n) for n in cols], dtype=np.float64)
 
     def mixture_weights(self) -> dict:
         """Per mixture layer: (steps, weights (n_records, n_members, n_pools)), recorded every ``record_every`` steps."""

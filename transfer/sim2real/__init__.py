@@ -17,12 +17,12 @@ compose it; neither imports the other, and nothing here reads a Hydra config (``
 """
 from .calibration import CalibrationPlan, CalibrationRecord, calibrate_sim, calibration_variants
 from .inputs import AdviserPlan, TransferInputs, Variation
-from .questions import Question, question_column, question_groups, question_table
+from .questions import Question, QuestionRow, question_column, question_groups, question_table, rho_column
 from .sessions import simulate_sessions, vary_session
 from .sources import obtain_advisers
 from .topology import ArmTopology, arm_topology
 from .training import train_adviser
 
 __all__ = ["TransferInputs", "AdviserPlan", "Variation", "Question", "question_column", "question_groups",
-           "question_table", "simulate_sessions", "vary_session", "CalibrationPlan", "CalibrationRecord",
+           "question_table", "QuestionRow", "rho_column", "simulate_sessions", "vary_session", "CalibrationPlan", "CalibrationRecord",
            "calibrate_sim", "calibration_variants", "train_adviser", "obtain_advisers", "ArmTopology", "arm_topology"]

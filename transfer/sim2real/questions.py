@@ -1,15 +1,28 @@
-"""The questions of a transfer run and the learning table of a log: the feature signals as they are, and one cumulant
-column per question (``target / scale``, or ``target > threshold`` as 0/1 for a boolean question)."""
+"""The questions of a transfer run and the learning table of a log: the feature signals as they are, one cumulant
+column per question (``target / scale``, or ``target > threshold`` as 0/1 for a boolean question) and, for questions
+about a target policy other than the behaviour (off-policy), one column of importance-sampling ratios per policy:
+``rho/<policy>`` = pi(A_t | S_t) / mu(A_t | S_t) over the log's ``action`` and ``mu`` columns (:mod:`transfer.policies`).
+
+A log without ``action`` / ``mu`` (every real log so far, the spin behaviours' simulated logs) serves on-policy
+questions only; an off-policy question on it is refused, naming the question, its policy and the log.
+
+:class:`QuestionRow` computes one row of the same table from one packet (a mapping column -> value), for a closed
+loop that learns packet by packet (``transfer.control``): the same arithmetic as :func:`question_table`, value for
+value, without pandas.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence
+from functools import lru_cache
+from typing import List, Mapping, Optional, Sequence
 
 import numpy as np
 
+from ..policies import Policy, PolicyError, load_policy, rho as policy_rho
 from ..topology import FeaturesDef, GroupDef
 
-__all__ = ["Question", "question_column", "question_groups", "question_table"]
+__all__ = ["Question", "question_column", "question_groups", "question_table", "question_policy", "rho_column",
+           "QuestionRow"]
 
 
 @dataclass
@@ -21,6 +34,9 @@ class Question:
     timescales: List[float] = field(default_factory=list)  # steps
     scale: float = 1.0  # cumulant = target / scale (e.g. 4095: a 0-4095 signal normalised to [0, 1])
     threshold: Optional[float] = None  # when set: cumulant = 1 if target > threshold else 0 (a boolean question)
+    # the target policy the question is about: a conf/policy name ("behaviour": on-policy; "forward": "if I kept
+    # driving forward", learned off-policy with rho = pi / mu, which needs a log with `action` and `mu`)
+    policy: str = "behaviour"
 
 
 def question_column(q: Question) -> str:
@@ -28,13 +44,51 @@ def question_column(q: Question) -> str:
     return f"q/{q.name}"
 
 
+@lru_cache(maxsize=64)
+def _policy(name: str) -> Policy:
+    return load_policy(name)
+
+
+def question_policy(q: Question) -> Policy:
+    """The target policy of question ``q`` (``conf/policy/<q.policy>.yaml``); an error names the question."""
+    try:
+        return _policy(str(q.policy))
+    except PolicyError as e:
+        raise PolicyError(f"transfer.questions: '{q.name}': {e}") from None
+
+
+def rho_column(q: Question) -> Optional[str]:
+    """The learning-table column of question ``q``'s importance-sampling ratios, ``rho/<policy>`` (None: on-policy)."""
+    pol = question_policy(q)
+    return None if pol.kind == "behaviour" else f"rho/{pol.name}"
+
+
 def question_groups(questions: Sequence[Question], prefix: str = "") -> list[GroupDef]:
-    """One GVF group per question (its cumulant column, its timescales); group names ``<prefix><question>``."""
-    return [GroupDef(f"{prefix}{q.name}", question_column(q), list(q.timescales)) for q in questions]
+    """One GVF group per question (its cumulant column, its timescales, its rho column if off-policy); group names
+    ``<prefix><question>``."""
+    return [GroupDef(f"{prefix}{q.name}", question_column(q), list(q.timescales), rho=rho_column(q)) for q in questions]
+
+
+def _check_off_policy(log_table, questions: Sequence[Question], source: str) -> None:
+    off = [q for q in questions if rho_column(q) is not None]
+    if not off:
+        return
+    missing = [c for c in ("action", "mu") if c not in log_table.columns]
+    if missing:
+        from transfer.logs.schema import LogFormatError
+
+        q = off[0]
+        raise LogFormatError(
+            f"{source}: question '{q.name}' is about the target policy '{q.policy}' (off-policy: it weighs each step "
+            f"by rho = pi(action) / mu(action)), but the log has no column(s) {missing}: it was not recorded by a "
+            f"behaviour that logs its actions and their probabilities (e.g. behaviour=wander, or a transfer.live "
+            f"session with a closed-loop behaviour). A log without mu can be used only on-policy: ask "
+            f"policy: behaviour" + (f" (off-policy questions here: {[x.name for x in off]})" if len(off) > 1 else ""))
 
 
 def question_table(log_table, questions: Sequence[Question], features: FeaturesDef, source: str) -> tuple[dict, dict]:
-    """The learning table (feature signals + one cumulant column per question) and the ranges of its columns."""
+    """The learning table (feature signals + one cumulant column per question + one ``rho/<policy>`` column per
+    target policy of an off-policy question) and the ranges of its feature and cumulant columns."""
     from transfer.logs.schema import FIELDS, LogFormatError
 
     cols = list(log_table.columns)
@@ -43,6 +97,7 @@ def question_table(log_table, questions: Sequence[Question], features: FeaturesD
     if missing:
         raise LogFormatError(f"{source}: lacks the column(s) {missing} that the transfer questions/features use "
                              f"(has {cols})")
+    _check_off_policy(log_table, questions, source)
     table, ranges = {}, {}
     for s in features.signals:
         table[s.name] = log_table[s.name].to_numpy(dtype=np.float64)
@@ -64,4 +119,56 @@ def question_table(log_table, questions: Sequence[Question], features: FeaturesD
             lo = f.low / q.scale if f is not None and f.low is not None else float(np.min(table[name]))
             hi = f.high / q.scale if f is not None and f.high is not None else float(np.max(table[name]))
             ranges[name] = (float(lo), float(hi))
+    for q in questions:
+        rc = rho_column(q)
+        if rc is not None and rc not in table:
+            try:
+                table[rc] = policy_rho(question_policy(q), log_table["action"].to_numpy(),
+                                       log_table["mu"].to_numpy(), obs=log_table)
+            except PolicyError as e:
+                raise PolicyError(f"{source}: question '{q.name}' (policy '{q.policy}'): {e}") from None
     return table, ranges
+
+
+class QuestionRow:
+    """One row of :func:`question_table` from one packet: ``row(packet) -> {column: value}`` over the columns
+    ``columns`` (feature signals, cumulants, rho), for a loop that learns packet by packet.
+
+    The values are those of :func:`question_table` on a table of such packets, bit for bit (the same float64
+    operations: ``x / scale``, ``float(x > threshold)``, ``pi[a] / mu``); ``tests/control`` checks it."""
+
+    def __init__(self, questions: Sequence[Question], features: FeaturesDef, columns: Sequence[str] | None = None):
+        self.features = [s.name for s in features.signals]
+        self.cumulants = [(question_column(q), q.target, q.threshold, float(q.scale)) for q in questions]
+        self.rhos = {}
+        for q in questions:
+            rc = rho_column(q)
+            if rc is not None:
+                self.rhos[rc] = (q, np.asarray(question_policy(q).probs, dtype=np.float64))
+        self.columns = list(columns) if columns is not None else None
+
+    def __call__(self, packet: Mapping[str, float]) -> dict:
+        out = {}
+        try:
+            for n in self.features:
+                out[n] = float(packet[n])
+            for name, target, thr, scale in self.cumulants:
+                x = float(packet[target])
+                out[name] = float(x > thr) if thr is not None else x / scale
+        except KeyError as e:
+            raise KeyError(f"question row: the packet lacks the column {e} that the questions/features use "
+                           f"(has {sorted(packet)})") from None
+        if self.rhos:
+            if "action" not in packet or "mu" not in packet:
+                q = next(iter(self.rhos.values()))[0]
+                raise PolicyError(f"question row: question '{q.name}' is about the target policy '{q.policy}' "
+                                  f"(off-policy) but the packet has no action / mu (has {sorted(packet)})")
+            a, mu = int(packet["action"]), float(packet["mu"])
+            if not 0.0 < mu <= 1.0:
+                raise PolicyError(f"question row: mu must be the probability of the action taken, in (0, 1], got "
+                                  f"{mu!r}")
+            for rc, (_, probs) in self.rhos.items():
+                if not 0 <= a < len(probs):
+                    raise PolicyError(f"question row: action {a} is not an action code (0..{len(probs) - 1})")
+                out[rc] = float(probs[a]) / mu
+        return out
