@@ -45,8 +45,9 @@ class Odometry:
             travel = counts * self.mm_per_count
         cum_d = np.rint(travel.mean(axis=1))
         cum_a = np.rint(np.degrees((travel[:, 1] - travel[:, 0]) / self.b_mm))
-        out["distance"] = np.diff(np.concatenate([[self._dist], cum_d])).astype(np.int64)
-        out["angle"] = np.diff(np.concatenate([[self._angle], cum_a])).astype(np.int64)
+        # np.diff of [last, cum...], written out: the same subtractions, without its overhead on one-packet blocks
+        out["distance"] = (cum_d - np.concatenate([[self._dist], cum_d[:-1]])).astype(np.int64)
+        out["angle"] = (cum_a - np.concatenate([[self._angle], cum_a[:-1]])).astype(np.int64)
         if len(q):
             self._dist, self._angle = cum_d[-1], cum_a[-1]
         return out
@@ -60,7 +61,8 @@ def requested_drive(left: np.ndarray, right: np.ndarray, separation_m: float) ->
     diff = right - left
     with np.errstate(divide="ignore", invalid="ignore"):
         radius = np.rint(separation_m * 1000.0 / 2 * (left + right) / diff)
-    radius = np.clip(np.nan_to_num(radius, nan=STRAIGHT, posinf=STRAIGHT, neginf=STRAIGHT), -_MAX_RADIUS, _MAX_RADIUS)
+    radius = np.where(np.isfinite(radius), radius, STRAIGHT)  # NaN and +-inf (no turn): straight
+    radius = np.minimum(np.maximum(radius, -_MAX_RADIUS), _MAX_RADIUS)
     radius = np.where(diff == 0, STRAIGHT, radius)
     radius = np.where((left == -right) & (diff > 0), SPIN_CCW, radius)
     radius = np.where((left == -right) & (diff < 0), SPIN_CW, radius)

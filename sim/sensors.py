@@ -188,6 +188,21 @@ class SensorModel:
         self.responses = {"cliff": domain.cliff, "wall": domain.wall, "light_bump": domain.light_bump}
         self.curves = {k: RangeCurve(v) for k, v in self.responses.items()}
         self.delays = {k: _Delay(v.latency_packets) for k, v in self.responses.items() if k in rig.groups}
+        # per group, what does not change between packets: how its rays average into sensors (a reshape when each
+        # sensor's rays are contiguous and equally many, as the rig lays them out), the gains and offsets
+        self._plan = {}
+        for kind, g in rig.groups.items():
+            resp, n = self.responses[kind], len(g.names)
+            counts = np.bincount(g.sensor_of_ray, minlength=n)
+            k = int(counts[0]) if n else 0
+            blocks = n > 0 and bool(np.all(counts == k)) and np.array_equal(g.sensor_of_ray, np.repeat(np.arange(n), k))
+            self._plan[kind] = (counts, k if blocks else None,
+                                [g.sensor_of_ray == i for i in range(n)],
+                                np.asarray([resp.sensor_gain.get(name, 1.0) for name in g.names]),
+                                np.asarray([resp.sensor_offset.get(name, 0.0) for name in g.names]))
+        # a floor of one material (no tiles, no strips): every floor hit reads it, no hit point is needed
+        fl = lay.floor
+        self._uniform_floor = fl.tiles is None and not fl.strips
 
     def surface_reflectance(self, frac: np.ndarray, uid: np.ndarray, starts: np.ndarray, ends: np.ndarray):
         """Reflectance of what each ray hit (0 for nothing); arrays (T, R), the rays' world ``starts`` and ``ends``
@@ -203,7 +218,7 @@ class SensorModel:
         mat = table[np.clip(uid + 1, 0, len(table) - 1)].astype(np.int64)
         on_floor = mat == ArenaBodies.FLOOR
         if on_floor.any():
-            mat[on_floor] = self.lay.floor.material_at(*floor_xy(on_floor))
+            mat[on_floor] = self.lay.floor.floor if self._uniform_floor else self.lay.floor.material_at(*floor_xy(on_floor))
         mat[mat == ArenaBodies.NOTHING] = len(self.reflectance) - 1
         return self.reflectance[mat]
 
@@ -217,16 +232,17 @@ class SensorModel:
             resp, curve = self.responses[kind], self.curves[kind]
             per_ray = refl[:, g.rays] * curve(dist[:, g.rays])
             n = len(g.names)
-            counts = np.bincount(g.sensor_of_ray, minlength=n)
-            mean = np.stack([per_ray[:, g.sensor_of_ray == i].sum(axis=1) / counts[i] for i in range(n)], axis=1)
-            gains = np.asarray([resp.sensor_gain.get(name, 1.0) for name in g.names])
-            offsets = np.asarray([resp.sensor_offset.get(name, 0.0) for name in g.names])
+            counts, k, masks, gains, offsets = self._plan[kind]
+            if k is not None:  # the same sums as below (each sensor's rays summed in order), in one call
+                mean = per_ray.reshape(len(per_ray), n, k).sum(axis=2) / counts
+            else:
+                mean = np.stack([per_ray[:, masks[i]].sum(axis=1) / counts[i] for i in range(n)], axis=1)
             sig = (resp.offset + offsets[None, :]) + resp.gain * gains[None, :] * mean / curve.ref
             if resp.noise_rel > 0:
                 sig = sig * (1.0 + resp.noise_rel * self.rng.standard_normal(sig.shape))
             if resp.noise_std > 0:
                 sig = sig + resp.noise_std * self.rng.standard_normal(sig.shape)
-            sig = np.clip(np.rint(sig), 0, OI_MAX).astype(np.int64)
+            sig = np.minimum(np.maximum(np.rint(sig), 0), OI_MAX).astype(np.int64)  # np.clip, without its overhead
             sig = self.delays[kind](sig)
             out[kind] = sig
             if kind == "cliff":

@@ -291,10 +291,33 @@ class Simulation:
         raw = self._run_block(k, k + 1, np.broadcast_to(cmd, (k + 1, 2)), None)
         if action is not None:
             raw["action"] = check_actions([action], "step: action")
-            raw["mu"] = check_mu([mu], "step: mu")
+            raw["mu"] = check_mu([mu], "step: mu") if not (isinstance(mu, float) and 0.0 < mu <= 1.0) else \
+                np.array([mu])
         cols = self._table_block(raw, k)
         self._packets += 1
         return {key: v[0].item() for key, v in cols.items()}
+
+    def save_state(self) -> dict:
+        """Everything the next packets of :meth:`step` depend on, to go back to with :meth:`restore_state` (a
+        "what if" replay: drive on, look, come back).  PyBullet's state (``saveState``, in memory, this client) and
+        the Python side: the motor command in force and its lag, the odometry's remainders, the sensor noise stream
+        and latency buffers, the packet count.  The behaviour is not part of it (the caller drives it)."""
+        return {"bullet": p.saveState(physicsClientId=self.cid), "target": self._target.copy(),
+                "settling": self._settling, "packets": self._packets, "effective": self.robot.effective.copy(),
+                "odometry": (self.odometry._dist, self.odometry._angle),
+                "noise": copy.deepcopy(self.model.rng.bit_generator.state),
+                "delays": {k: None if d.hist is None else d.hist.copy() for k, d in self.model.delays.items()}}
+
+    def restore_state(self, state: dict) -> None:
+        """Back to a :meth:`save_state` (which is then freed): the next packets equal those without the detour."""
+        p.restoreState(stateId=state["bullet"], physicsClientId=self.cid)
+        p.removeState(state["bullet"], physicsClientId=self.cid)
+        self._target, self._settling, self._packets = state["target"], state["settling"], state["packets"]
+        self.robot.set_wheels_now(*state["effective"])  # the motor targets are not part of PyBullet's saved state
+        self.odometry._dist, self.odometry._angle = state["odometry"]
+        self.model.rng.bit_generator.state = state["noise"]
+        for k, d in self.model.delays.items():
+            d.hist = state["delays"][k]
 
     def _stream(self, df: pd.DataFrame) -> pd.DataFrame:
         """Host-side effects of the serial stream: timestamp jitter and dropped packets."""

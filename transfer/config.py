@@ -14,12 +14,13 @@ from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 
+from .control.reflex import ReflexDef as ReflexConfig
 from .sim2real.inputs import Variation as VariationConfig
 from .sim2real.questions import Question as QuestionConfig
 from .topology import FeaturesDef, LayerDef, LearnerDef
 
 __all__ = ["Config", "PathsConfig", "ExperimentConfig", "QuestionConfig", "AdviserConfig", "TransferConfig", "FeatureDefaults", "TopologyConfig", "TrackingConfig", "EvaluationConfig",
-           "PulsesConfig", "PlotConfig", "register", "check_schema", "transfer_inputs", "adviser_plan"]
+           "PulsesConfig", "PlotConfig", "ReflexConfig", "ControlConfig", "register", "check_schema", "transfer_inputs", "adviser_plan"]
 
 
 @dataclass
@@ -165,6 +166,19 @@ class TransferConfig:
 
 
 @dataclass
+class ControlConfig:
+    """Prediction-driven control (``experiment=reflex_control``, ``transfer.control``): the virtual robot the reflex
+    meets, how long, whether each firing is checked against the counterfactual, which hazards stop a live session."""
+
+    domain: Any = None  # the robot's domain (a conf/sim/domain profile; the advisers learn in sim.domain)
+    duration_s: float = 600.0  # simulated seconds of an episode
+    counterfactual: bool = True  # at each firing: save the simulation, drive forward for the horizon, restore
+    # hazards that stop a live session (transfer.live): null = every one of transfer.live.reader.HAZARDS (bumps, wheel
+    # drops, cliffs), as without a reflex; reflex_control leaves bumps to the behaviour and the reflex
+    live_stop_on: Optional[List[str]] = None
+
+
+@dataclass
 class Config:
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     learner: LearnerDef = field(default_factory=LearnerDef)
@@ -177,6 +191,8 @@ class Config:
     pulses: PulsesConfig = field(default_factory=PulsesConfig)
     transfer: TransferConfig = field(default_factory=TransferConfig)
     adviser: AdviserConfig = field(default_factory=AdviserConfig)
+    reflex: ReflexConfig = field(default_factory=ReflexConfig)  # conf/reflex: none | bump
+    control: ControlConfig = field(default_factory=ControlConfig)
     sim: Any = None  # the simulator's config (conf/sim/*), for experiments that simulate
     ensemble_domain: Any = None  # the randomised domain of the ensemble's simulations
     real: Any = None  # the real log: a conf/real/* mapping or format, plus `path`

@@ -10,6 +10,7 @@ FAMILIES = {
     "transfer": "transfer.experiments.transfer",
     "smoke": "transfer.experiments.smoke",
     "create_multilayer": "transfer.experiments.create_multilayer",
+    "reflex_control": "transfer.experiments.reflex_control",
 }
 
 __all__ = ["FAMILIES", "run"]

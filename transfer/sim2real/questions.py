@@ -6,6 +6,12 @@ about a target policy other than the behaviour (off-policy), one column of impor
 A log without ``action`` / ``mu`` (every real log so far, the spin behaviours' simulated logs) serves on-policy
 questions only; an off-policy question on it is refused, naming the question, its policy and the log.
 
+Derived signals (:data:`DERIVED`) may be used as question targets and feature signals where the log has their
+sources: ``bump`` = 1 when a bumper is closed (``bump_left`` or ``bump_right``), 0 else.  A question with
+``onset: true`` (and a threshold) asks about an event rather than a state: its cumulant is 1 at the packet where
+``target > threshold`` begins (it was not at the packet before; at the first packet, if it holds there) and 0 else --
+"a bump begins", not "a bumper is closed".
+
 :class:`QuestionRow` computes one row of the same table from one packet (a mapping column -> value), for a closed
 loop that learns packet by packet (``transfer.control``): the same arithmetic as :func:`question_table`, value for
 value, without pandas.
@@ -22,7 +28,7 @@ from ..policies import Policy, PolicyError, load_policy, rho as policy_rho
 from ..topology import FeaturesDef, GroupDef
 
 __all__ = ["Question", "question_column", "question_groups", "question_table", "question_policy", "rho_column",
-           "QuestionRow"]
+           "QuestionRow", "DERIVED", "signal_sources"]
 
 
 @dataclass
@@ -37,6 +43,36 @@ class Question:
     # the target policy the question is about: a conf/policy name ("behaviour": on-policy; "forward": "if I kept
     # driving forward", learned off-policy with rho = pi / mu, which needs a log with `action` and `mu`)
     policy: str = "behaviour"
+    onset: bool = False  # with a threshold: the cumulant is 1 where target > threshold begins (an event), else 0
+
+
+#: signals computed from log columns: name -> (source columns, combination, (low, high), description)
+DERIVED = {"bump": (("bump_left", "bump_right"), "any", (0.0, 1.0), "a bumper is closed (bump_left or bump_right)")}
+
+
+def signal_sources(name: str) -> tuple[str, ...]:
+    """The log columns a learning-table signal comes from: its own, or a derived signal's sources."""
+    return DERIVED[name][0] if name in DERIVED else (name,)
+
+
+def _with_derived(log_table, names):
+    """``log_table`` with the derived signals among ``names`` that it lacks, computed from their sources."""
+    todo = [n for n in dict.fromkeys(names) if n in DERIVED and n not in log_table.columns]
+    if not todo:
+        return log_table
+    out = log_table.copy(deep=False)
+    for n in todo:
+        srcs = DERIVED[n][0]
+        missing = [c for c in srcs if c not in log_table.columns]
+        if missing:
+            return log_table  # the missing-column check names what is missing
+        out[n] = np.max(np.stack([log_table[c].to_numpy(dtype=np.float64) for c in srcs]), axis=0)
+    return out
+
+
+def _onset(above: np.ndarray) -> np.ndarray:
+    """1.0 where ``above`` begins (not above at the previous row; row 0 if above), else 0.0."""
+    return (above & ~np.concatenate([[False], above[:-1]])).astype(np.float64)
 
 
 def question_column(q: Question) -> str:
@@ -91,9 +127,11 @@ def question_table(log_table, questions: Sequence[Question], features: FeaturesD
     target policy of an off-policy question) and the ranges of its feature and cumulant columns."""
     from transfer.logs.schema import FIELDS, LogFormatError
 
-    cols = list(log_table.columns)
     need = [s.name for s in features.signals] + [q.target for q in questions]
-    missing = sorted({n for n in need if n not in cols})
+    log_table = _with_derived(log_table, need)
+    cols = list(log_table.columns)
+    missing = sorted({n if n not in DERIVED else f"{n} (derived from {' and '.join(DERIVED[n][0])})"
+                      for n in need if n not in cols})
     if missing:
         raise LogFormatError(f"{source}: lacks the column(s) {missing} that the transfer questions/features use "
                              f"(has {cols})")
@@ -102,16 +140,20 @@ def question_table(log_table, questions: Sequence[Question], features: FeaturesD
     for s in features.signals:
         table[s.name] = log_table[s.name].to_numpy(dtype=np.float64)
         f = FIELDS.get(s.name)
-        lo = s.low if s.low is not None else (f.low if f is not None and f.low is not None else None)
-        hi = s.high if s.high is not None else (f.high if f is not None and f.high is not None else None)
+        d_lo, d_hi = DERIVED[s.name][2] if s.name in DERIVED else (None, None)
+        lo = s.low if s.low is not None else (f.low if f is not None and f.low is not None else d_lo)
+        hi = s.high if s.high is not None else (f.high if f is not None and f.high is not None else d_hi)
         if lo is None or hi is None:
             raise ValueError(f"transfer.features: signal '{s.name}' has no range in the log schema; give low and high")
         ranges[s.name] = (float(lo), float(hi))
     for q in questions:
         x = log_table[q.target].to_numpy(dtype=np.float64)
         name = question_column(q)
+        if q.onset and q.threshold is None:
+            raise ValueError(f"transfer.questions: '{q.name}': onset=true needs a threshold (the event is target > "
+                             f"threshold beginning)")
         if q.threshold is not None:
-            table[name] = (x > q.threshold).astype(np.float64)
+            table[name] = _onset(x > q.threshold) if q.onset else (x > q.threshold).astype(np.float64)
             ranges[name] = (0.0, 1.0)
         else:
             table[name] = x / q.scale
@@ -139,7 +181,13 @@ class QuestionRow:
 
     def __init__(self, questions: Sequence[Question], features: FeaturesDef, columns: Sequence[str] | None = None):
         self.features = [s.name for s in features.signals]
+        for q in questions:
+            if q.onset and q.threshold is None:
+                raise ValueError(f"transfer.questions: '{q.name}': onset=true needs a threshold")
         self.cumulants = [(question_column(q), q.target, q.threshold, float(q.scale)) for q in questions]
+        self.onsets = {question_column(q): False for q in questions if q.onset}  # was target above at the last packet
+        self.derived = [(n, DERIVED[n][0]) for n in dict.fromkeys(self.features + [q.target for q in questions])
+                        if n in DERIVED]
         self.rhos = {}
         for q in questions:
             rc = rho_column(q)
@@ -150,11 +198,21 @@ class QuestionRow:
     def __call__(self, packet: Mapping[str, float]) -> dict:
         out = {}
         try:
+            if self.derived:
+                packet = dict(packet)
+                for n, srcs in self.derived:
+                    if n not in packet:
+                        packet[n] = max(float(packet[c]) for c in srcs)
             for n in self.features:
                 out[n] = float(packet[n])
             for name, target, thr, scale in self.cumulants:
                 x = float(packet[target])
-                out[name] = float(x > thr) if thr is not None else x / scale
+                if name in self.onsets:
+                    above = x > thr
+                    out[name] = float(above and not self.onsets[name])
+                    self.onsets[name] = above
+                else:
+                    out[name] = float(x > thr) if thr is not None else x / scale
         except KeyError as e:
             raise KeyError(f"question row: the packet lacks the column {e} that the questions/features use "
                            f"(has {sorted(packet)})") from None

@@ -1,0 +1,88 @@
+# @package _global_
+# Predictions that act (Pavlovian control): a Create 2 wanders in the obstacle room box_room; a reflex backs off and
+# turns away when the off-policy prediction "will a bump begin within ~0.5 s if I keep driving forward?" crosses its
+# threshold.  The robot is a virtual Create in the `reality` domain (control.domain), the advisers learn the same
+# question in the nominal simulation (sim.domain) on wander sessions in the same room; the arms are those of the
+# prediction experiments (adviser=none: learning from scratch on the robot; frozen, prior, warm_start).
+#   python -m transfer.app experiment=reflex_control adviser=prior reflex=bump seed=0
+#   python -m transfer.app -m experiment=reflex_control adviser=none,frozen,prior,warm_start reflex=bump seed=0,1,2,3,4
+#   python -m transfer.app -m experiment=reflex_control adviser=none reflex=none seed=0,1,2,3,4      # no reflex
+#   python -m transfer.control.report SWEEP
+defaults:
+  - /sim/robot@sim.robot: create2
+  - /sim/arena@sim.arena: box_room
+  - /sim/behaviour@sim.behaviour: wander
+  - /sim/domain@sim.domain: nominal
+  - /sim/physics@sim.physics: default
+  - /sim/domain@control.domain: reality
+  - /sim/domain@ensemble_domain: randomized
+  - /reflex@reflex: bump
+  - override /learner: gtd
+
+experiment:
+  name: reflex_control
+  family: reflex_control
+  description: "a reflex on an off-policy bump prediction, sim-trained or learned on the robot, in an obstacle room"
+  headline: [bump_fwd_33]
+sim:
+  behaviour:
+    # turns end with probability p_end_turn per packet (geometric lengths); that step drives forward with mu =
+    # p_end_turn, the largest importance ratio of the forward question (1 / p_end_turn: 20 here, 67 at wander's
+    # default 0.015, where GTD's updates were too noisy to learn the question in 10 minutes)
+    p_end_turn: 0.05
+learner:                # the real GVFs (on the robot): GTD(lambda), off-policy
+  algorithm: gtd
+  form: cumulative
+  lam: 0.5
+  alpha: 0.1
+  beta: 0.05
+adviser:
+  register: false
+  learner:              # the advisers' own learner in simulation
+    algorithm: gtd
+    trace: accumulating
+    form: cumulative
+    lam: 0.5
+    alpha: 0.1
+    beta: 0.05
+control:
+  duration_s: 600.0
+  counterfactual: true
+  # live (transfer.live): bumps are the behaviour's and the reflex's to handle; cliffs and wheel drops stop the session
+  live_stop_on: [wheel_drop_left, wheel_drop_right, wheel_drop_caster, cliff_left, cliff_front_left, cliff_front_right,
+                 cliff_right]
+transfer:
+  setting: reflex_control
+  sim_duration_s: 1200.0
+  sim_sessions: 1
+  session_variation:    # what the seed varies in the advisers' session: the start pose
+    - {path: arena.robot_start.yaw_deg, low: 0.0, high: 360.0}
+  questions:
+    # "will a bump begin within ~0.5 s (33 packets) if I keep driving forward?": the cumulant is 1 at a bump's first
+    # packet (onset), the GVF the discounted count of onsets, gamma^(d - 1) for a bump d packets ahead
+    - {name: bump_fwd, target: bump, timescales: [33], threshold: 0.5, onset: true, policy: forward}
+  features:
+    # each light-bump signal tile coded jointly with the bumper (bump): states in contact get features of their own.
+    # The behaviour backs off every bump (rho = 0 on the next step), so no data says what driving on from contact
+    # gives; under forward it gives no new onset (value ~0), and features of their own keep the contact states at
+    # their initial value 0 instead of the approach states' (which would count each bump twice).
+    signals:
+      - {name: light_bump_left_signal, low: 0, high: 3000, single: false}
+      - {name: light_bump_front_left_signal, low: 0, high: 3000, single: false}
+      - {name: light_bump_center_left_signal, low: 0, high: 3000, single: false}
+      - {name: light_bump_center_right_signal, low: 0, high: 3000, single: false}
+      - {name: light_bump_front_right_signal, low: 0, high: 3000, single: false}
+      - {name: light_bump_right_signal, low: 0, high: 3000, single: false}
+      - {name: bump, tiles: 1}
+    pairs:
+      - [light_bump_left_signal, bump]
+      - [light_bump_front_left_signal, bump]
+      - [light_bump_center_left_signal, bump]
+      - [light_bump_center_right_signal, bump]
+      - [light_bump_front_right_signal, bump]
+      - [light_bump_right_signal, bump]
+    tilings: 4
+    tiles: 8
+    history: 0
+plot:
+  gvfs: [bump_fwd_33]

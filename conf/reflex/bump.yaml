@@ -1,0 +1,15 @@
+# reflex=bump: when the prediction "will a bump begin within ~0.5 s if I keep driving forward?" (the off-policy
+# question bump_fwd of experiment=reflex_control, conf/policy/forward.yaml) exceeds the threshold: back off for 0.3 s,
+# then turn in place, left or right at random (mu = 1/2), for 0.45 s (about 33 degrees on a Create 2); then the
+# behaviour drives again.  Every other step of the response is forced (mu = 1); transfer/control/reflex.py says why
+# the turn's length is fixed, not geometric.
+name: bump
+predictions: [bump_fwd_33]
+threshold: 0.6
+source: real          # the arm's real GVFs (learning on this robot); adviser: the frozen adviser's own prediction
+stop_s: 0.0
+backup_s: 0.3
+backup_mm_s: -150.0
+turn_s: 0.45
+turn_mm_s: 150.0
+horizon_s: 0.5        # what followed a firing: a bump within 0.5 s (in the episode, and driving forward instead)

@@ -1,0 +1,115 @@
+r"""A simulated closed-loop episode: a virtual robot (``sim.simulation.Simulation``, one packet per
+:meth:`~sim.simulation.Simulation.step`) driven by :class:`.loop.ControlLoop`, and the counterfactual at every firing.
+
+Packet 0 is stepped with the robot told to stand still (``stop``, mu = 1), as a live robot streams its first frame
+before any command; from then on the decision made on packet k is the command of packet k+1, logged in its row.
+
+The counterfactual (``counterfactual=True``): at a firing at packet k, the simulation is saved
+(:meth:`~sim.simulation.Simulation.save_state`: PyBullet's ``saveState`` in this client, and the simulator's own
+state), driven forward (the behaviour's ``forward`` command) for the reflex's horizon, and restored; whether a bumper
+closed in those packets is what "if I had kept driving forward" would have given.  The restore is exact: the packets
+after it equal those of a run without the detour (``tests/control``).  The learner and the behaviour are not
+involved.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..policies import FORWARD, STOP
+from .loop import ControlLoop
+
+__all__ = ["Episode", "run_episode", "forward_counterfactual", "LOG_COLUMNS"]
+
+#: the simulator columns an episode keeps per packet (besides the loop's record)
+LOG_COLUMNS = ("t", "bump_left", "bump_right", "cliff_left", "cliff_front_left", "cliff_front_right", "cliff_right")
+
+
+@dataclass
+class Episode:
+    """What happened: per packet the simulator's columns of :data:`LOG_COLUMNS`, the action and mu logged in the
+    row (of the transition into it), and the loop's record (the decision made on it, the predictions); per firing
+    the counterfactual."""
+
+    columns: dict  # name -> (n,) array: LOG_COLUMNS, "action", "mu" (as logged in each row)
+    record: dict  # ControlRecord.arrays(): the decision made on each packet, the predictions Y
+    names: list  # the GVFs of Y
+    period_s: float
+    horizon: int  # packets
+    firings: list = field(default_factory=list)  # per firing: {"k", "cf_bump", "cf_first" (packets after k or -1)}
+    timing: dict = field(default_factory=dict)
+    rows: list | None = None  # every packet's full row (keep_rows=True)
+
+    @property
+    def n(self) -> int:
+        return len(self.columns["t"])
+
+    @property
+    def bump(self) -> np.ndarray:
+        return np.asarray(self.columns["bump_left"], dtype=bool) | np.asarray(self.columns["bump_right"], dtype=bool)
+
+
+def forward_counterfactual(sim, wheels: tuple[float, float], horizon: int) -> int:
+    """Save, drive ``wheels`` for ``horizon`` packets, restore: the first packet (1..horizon) with a bumper closed,
+    or -1.  A bumper already closed stays closed under forward (pushing on), so it counts from packet 1."""
+    state = sim.save_state()
+    first = -1
+    try:
+        for j in range(1, horizon + 1):
+            row = sim.step(*wheels)
+            if row["bump_left"] or row["bump_right"]:
+                first = j
+                break
+    finally:
+        sim.restore_state(state)
+    return first
+
+
+def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = True, horizon: int | None = None,
+                progress: bool = False, keep_rows: bool = False) -> Episode:
+    """``n_packets`` packets of the closed loop in ``sim``; the counterfactual at each firing (if ``counterfactual``
+    and the loop has a reflex).  ``horizon``: packets of the counterfactual (default: the reflex's)."""
+    if loop.behaviour is None:
+        raise ValueError("run_episode: the loop has no behaviour to drive the robot")
+    horizon = int(horizon or (loop.reflex.horizon if loop.reflex is not None else 1))
+    loop.record.reserve(n_packets)
+    cols = {c: np.zeros(n_packets, dtype=np.float64 if c == "t" else bool) for c in LOG_COLUMNS}
+    cols["action"] = np.zeros(n_packets, dtype=np.int64)
+    cols["mu"] = np.zeros(n_packets)
+    forward = loop.behaviour.wheels(FORWARD)
+    firings, rows = [], [] if keep_rows else None
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=n_packets, unit="pkt", desc="episode", mininterval=0.5, leave=False)
+    action, mu, left, right = STOP, 1.0, 0.0, 0.0
+    sim_s = cf_s = 0.0
+    t_start = time.perf_counter()
+    for k in range(n_packets):
+        t0 = time.perf_counter()
+        row = sim.step(left, right, action=action, mu=mu)
+        sim_s += time.perf_counter() - t0
+        for c in LOG_COLUMNS:
+            cols[c][k] = row[c]
+        cols["action"][k], cols["mu"][k] = action, mu
+        if keep_rows:
+            rows.append(row)
+        d = loop.step(row)
+        if d.fired and counterfactual:
+            t1 = time.perf_counter()
+            firings.append({"k": k, "cf_first": forward_counterfactual(sim, forward, horizon)})
+            cf_s += time.perf_counter() - t1
+        elif d.fired:
+            firings.append({"k": k, "cf_first": None})
+        action, mu, left, right = d.action, d.mu, d.left, d.right
+        if bar is not None and k % 500 == 0:
+            bar.update(min(500, n_packets - bar.n))
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - t_start
+    timing = {"wall_s": wall, "sim_s": sim_s, "learn_s": loop.learn_s, "decide_s": loop.decide_s,
+              "counterfactual_s": cf_s, "max_step_ms": loop.max_step_s * 1e3,
+              "packets_per_s": n_packets / wall if wall > 0 else float("nan")}
+    return Episode(cols, loop.record.arrays(), list(loop.names), sim.period, horizon, firings, timing, rows)

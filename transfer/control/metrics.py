@@ -1,0 +1,92 @@
+r"""What an episode of prediction-driven control achieved, from its per-packet arrays.
+
+* a **collision** is a bump onset: a packet with a bumper closed after one with none (packet 0 counts if closed);
+* minute m (m = 1, 2, ...) holds the packets k with (m - 1) 60 s <= k dt < m 60 s; a rate is per minute of the time
+  the bin covers (the last bin may be shorter);
+* a **firing** is logged with its packet, time, the watched prediction and the threshold, whether a bumper was closed
+  at that packet (``in_contact``: the reflex fired on a bump, not before it), what followed in the episode
+  (``bump_within_horizon``: a bumper closed in the next H packets, H = the reflex's horizon) and, with the
+  counterfactual, what driving forward would have given (``cf_bump``, ``cf_first_s``);
+* a **false alarm** is a firing after which driving forward would not have bumped within the horizon;
+* a firing **prevented** a bump when driving forward would have bumped within the horizon, the episode did not, and
+  no bumper was closed when it fired; ``first_prevented_s`` is the time of the first such firing (the time until the
+  reflex first prevents a bump).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["onsets", "firing_table", "episode_metrics", "minute_bins", "FIRING_COLUMNS"]
+
+FIRING_COLUMNS = ["k", "t_s", "minute", "value", "threshold", "in_contact", "bump_within_horizon", "cf_bump",
+                  "cf_first_s", "false_alarm", "prevented"]
+
+
+def onsets(bump: np.ndarray) -> np.ndarray:
+    """Packets where a bumper closes (rising edges of ``bump``; packet 0 if closed)."""
+    b = np.asarray(bump, dtype=bool)
+    return np.flatnonzero(b & ~np.concatenate([[False], b[:-1]]))
+
+
+def minute_bins(n: int, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(minute of each packet, 1-based; the length in minutes of each bin)."""
+    minute = (np.arange(n) * period_s // 60.0).astype(np.int64) + 1
+    m = int(minute[-1]) if n else 0
+    length = np.array([min(60.0, n * period_s - 60.0 * (i - 1)) / 60.0 for i in range(1, m + 1)])
+    return minute, length
+
+
+def firing_table(firings: list, bump: np.ndarray, value: np.ndarray, threshold: float, horizon: int,
+                 period_s: float) -> pd.DataFrame:
+    """One row per firing (:data:`FIRING_COLUMNS`); ``firings``: ``[{"k", "cf_first"}]`` (cf_first: packets to
+    the first bump of the counterfactual, -1 for none, None when it was not run)."""
+    b = np.asarray(bump, dtype=bool)
+    rows = []
+    for f in firings:
+        k, cf = int(f["k"]), f.get("cf_first")
+        known = cf is not None
+        cf_bump = bool(known and cf > 0)
+        factual = bool(b[k + 1:k + 1 + horizon].any())
+        rows.append({"k": k, "t_s": k * period_s, "minute": int(k * period_s // 60.0) + 1,
+                     "value": float(value[k]), "threshold": float(threshold), "in_contact": bool(b[k]),
+                     "bump_within_horizon": factual, "cf_bump": cf_bump if known else None,
+                     "cf_first_s": (cf * period_s if cf_bump else None) if known else None,
+                     "false_alarm": (not cf_bump) if known else None,
+                     "prevented": (cf_bump and not factual and not b[k]) if known else None})
+    return pd.DataFrame(rows, columns=FIRING_COLUMNS)
+
+
+def episode_metrics(bump: np.ndarray, period_s: float, fired: pd.DataFrame) -> dict:
+    """The ``control/*`` metrics of an episode (the summary's and the MLflow run's)."""
+    n = len(bump)
+    minute, length = minute_bins(n, period_s)
+    on = onsets(bump)
+    out = {"control/duration_s": n * period_s, "control/collisions": float(len(on)),
+           "control/collisions_first_min": float(np.sum(minute[on] == 1)) if n else 0.0,
+           "control/collisions_per_min": len(on) / (n * period_s / 60.0) if n else float("nan"),
+           "control/firings": float(len(fired))}
+    for m in range(1, len(length) + 1):
+        out[f"control/collisions_per_min/{m}"] = float(np.sum(minute[on] == m)) / length[m - 1]
+        out[f"control/firings_per_min/{m}"] = float(np.sum(fired["minute"] == m)) / length[m - 1] if len(fired) \
+            else 0.0
+    known = fired.dropna(subset=["false_alarm"]) if len(fired) else fired
+    minutes = n * period_s / 60.0
+    if len(fired) and len(known) < len(fired):  # the counterfactual was not run: false alarms are unknown
+        out.update({"control/false_alarms": float("nan"), "control/false_alarms_per_min": float("nan"),
+                    "control/prevented": float("nan"), "control/first_prevented_s": float("nan")})
+    else:
+        fa = int(known["false_alarm"].astype(bool).sum()) if len(known) else 0
+        prevented = known[known["prevented"].astype(bool)] if len(known) else known
+        out.update({"control/false_alarms": float(fa), "control/false_alarms_per_min": fa / minutes if n else math.nan,
+                    "control/prevented": float(len(prevented)),
+                    "control/first_prevented_s": float(prevented["t_s"].iloc[0]) if len(prevented) else math.nan})
+        for m in range(1, len(length) + 1):
+            out[f"control/false_alarms_per_min/{m}"] = float(
+                known["false_alarm"].astype(bool)[known["minute"] == m].sum()) / length[m - 1] if len(known) else 0.0
+    if len(fired):
+        out["control/firings_in_contact"] = float(fired["in_contact"].sum())
+        out["control/firings_followed_by_bump"] = float(fired["bump_within_horizon"].sum())
+    return out

@@ -1,0 +1,75 @@
+"""Figures of prediction-driven control: one episode (collisions and firings over time, the watched prediction), and
+collisions per minute against time, one line per arm with its interval over seeds."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+__all__ = ["plot_episode", "plot_collisions_per_minute"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_episode(path: Path, t: np.ndarray, onsets: np.ndarray, value: np.ndarray, threshold: float | None,
+                 fired: np.ndarray, false_alarm: np.ndarray | None, title: str, window_s: float = 30.0) -> Path:
+    """Top: cumulative collisions and firings over the episode.  Bottom: the watched prediction over the first
+    ``window_s`` seconds with the threshold, bump onsets and firings."""
+    plt = _plt()
+    fig, (a, b) = plt.subplots(2, 1, figsize=(10, 6.5))
+    a.step(t[onsets], np.arange(1, len(onsets) + 1), where="post", label="collisions (bump onsets)")
+    k = np.flatnonzero(fired)
+    if len(k):
+        a.step(t[k], np.arange(1, len(k) + 1), where="post", label="reflex firings")
+        if false_alarm is not None and np.any(false_alarm):
+            fa = k[np.asarray(false_alarm, dtype=bool)]
+            a.step(t[fa], np.arange(1, len(fa) + 1), where="post", label="false alarms")
+    a.set_xlabel("time (s)")
+    a.set_ylabel("count")
+    a.legend(loc="upper left")
+    a.set_title(title)
+    w = t <= t[0] + window_s
+    if np.isfinite(value).any():
+        b.plot(t[w], value[w], lw=0.8, label="watched prediction")
+    if threshold is not None:
+        b.axhline(threshold, color="k", ls="--", lw=0.8, label="threshold")
+    for o in onsets[w[onsets]]:
+        b.axvline(t[o], color="tab:red", lw=0.6, alpha=0.6)
+    for f in k[w[k]]:
+        b.axvline(t[f], color="tab:green", lw=0.6, alpha=0.6)
+    b.set_xlabel(f"time (s): first {window_s:g} s (red: bump onsets, green: firings)")
+    b.set_ylabel("prediction")
+    b.legend(loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_collisions_per_minute(path: Path, curves: Mapping[str, dict], title: str) -> Path:
+    """``curves[label] = {"minute": [...], "mean": [...], "low": [...], "high": [...], "n": int}``."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8.5, 5))
+    for label, c in curves.items():
+        m = np.asarray(c["minute"], dtype=float)
+        line, = ax.plot(m, c["mean"], marker="o", label=f"{label} (n={c['n']})")
+        lo, hi = np.asarray(c["low"], dtype=float), np.asarray(c["high"], dtype=float)
+        if np.isfinite(lo).any():
+            ax.fill_between(m, lo, hi, color=line.get_color(), alpha=0.15)
+    ax.set_xlabel("minute of the episode")
+    ax.set_ylabel("collisions per minute (mean, 95% t-interval over seeds)")
+    ax.set_ylim(bottom=0)
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,150 @@
+r"""A reflex (Pavlovian control, Modayil & Sutton 2014): a prediction, a threshold and a fixed response.
+
+When the reflex is idle and the prediction it watches crosses the threshold,
+
+    fire at packet k  iff  idle_k  and  max_i y_k[i] > tau,
+
+it takes over from the behaviour for a fixed response over the discrete actions of :mod:`transfer.policies`:
+
+1. ``stop``     round(stop_s / period) packets                     (forced: mu = 1)
+2. ``backward`` round(backup_s / period) packets                   (forced: mu = 1)
+3. a turn in place, left or right with probability 1/2 each         (the first turn packet: mu = 1/2)
+   held for round(turn_s / period) packets in all                   (the rest forced: mu = 1)
+
+and then gives control back (the behaviour starts again from its ``forward`` mode; ``Behaviour.interrupt``).
+
+mu is the probability of the action given the observable history (which includes the learner's predictions, a
+deterministic function of it): the firing, the stop, the back-off and the turn's length are functions of the history
+(mu = 1), the direction is one fair coin (mu = 1/2).  A length drawn up front and then played out would not be: the
+probability of "keep turning" at a packet would depend on the hidden draw.  The turn's length is fixed rather than
+geometric on purpose: the last packet of a geometric turn ends it w.p. p (mu = p), and an off-policy question about
+``forward`` weighs that step by rho = 1/p (67 at the wander's p = 0.015), the largest ratio in the data; a fixed
+length hands back to the behaviour, whose next ``forward`` has mu ~ 1.
+
+``ReflexDef`` is plain data (also the schema of ``conf/reflex/*.yaml``); :class:`Reflex` is its state machine, one
+call per packet.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence
+
+import numpy as np
+
+from ..policies import BACKWARD, STOP, TURN_LEFT, TURN_RIGHT, wheel_commands
+
+__all__ = ["ReflexDef", "Reflex", "ReflexError", "SOURCES"]
+
+#: where the watched predictions come from: the arm's real GVFs (``real``), or its first frozen adviser (``adviser``)
+SOURCES = ("real", "adviser")
+
+
+class ReflexError(ValueError):
+    """A reflex setting is wrong; the message names the key."""
+
+
+@dataclass
+class ReflexDef:
+    """A reflex: which predictions it watches, its threshold, its fixed response (``name: none``: no reflex)."""
+
+    name: str = "none"
+    # GVFs watched, by their question's name and timescale (``<question>_<steps>``, e.g. bump_left_fwd_33); the
+    # reflex fires on the largest of them
+    predictions: List[str] = field(default_factory=list)
+    threshold: float = 0.5
+    source: str = "real"  # real: the arm's real GVFs (the ones learning on this robot); adviser: adv0_<gvf>
+    stop_s: float = 0.0
+    backup_s: float = 0.3
+    backup_mm_s: float = -150.0
+    turn_s: float = 0.45
+    turn_mm_s: float = 150.0
+    horizon_s: float = 0.5  # "what followed": a bump within this long after a firing (factual and counterfactual)
+
+    @property
+    def enabled(self) -> bool:
+        return self.name != "none"
+
+    def check(self, period_s: float, max_speed: float = 500.0) -> None:
+        where = f"reflex ({self.name})"
+        if not self.enabled:
+            return
+        if not self.predictions or not all(isinstance(p, str) and p for p in self.predictions):
+            raise ReflexError(f"{where}: predictions: expected the names of the GVFs it watches "
+                              f"(<question>_<steps>), got {self.predictions!r}")
+        if self.source not in SOURCES:
+            raise ReflexError(f"{where}: source: expected one of {list(SOURCES)}, got {self.source!r}")
+        for key, ok, want in (("threshold", np.isfinite(self.threshold), "a finite number"),
+                              ("stop_s", self.stop_s >= 0, ">= 0"), ("backup_s", self.backup_s >= 0, ">= 0"),
+                              ("turn_s", self.turn_s >= period_s, f">= one packet ({period_s} s)"),
+                              ("backup_mm_s", -max_speed <= self.backup_mm_s < 0, f"in [-{max_speed}, 0)"),
+                              ("turn_mm_s", 0 < self.turn_mm_s <= max_speed, f"in (0, {max_speed}]"),
+                              ("horizon_s", self.horizon_s >= period_s, f">= one packet ({period_s} s)")):
+            if not ok:
+                raise ReflexError(f"{where}: {key}: expected {want}, got {getattr(self, key)!r}")
+
+    def watched(self) -> list[str]:
+        """The topology GVF names it reads (``adv0_`` prefixed for ``source: adviser``)."""
+        return [f"adv0_{p}" if self.source == "adviser" else p for p in self.predictions]
+
+
+class Reflex:
+    """The state machine of a :class:`ReflexDef`, one :meth:`step` per packet.
+
+    ``rng`` draws the turn direction (its own stream: the behaviour's is untouched by a firing)."""
+
+    def __init__(self, rdef: ReflexDef, period_s: float, rng: np.random.Generator, forward_mm_s: float = 200.0):
+        rdef.check(period_s)
+        self.rdef, self.rng = rdef, rng
+        self.threshold = float(rdef.threshold)
+        self.commands = wheel_commands(forward_mm_s, rdef.backup_mm_s, rdef.turn_mm_s)
+        n_stop = int(round(rdef.stop_s / period_s))
+        n_back = int(round(rdef.backup_s / period_s))
+        self.n_turn = max(1, int(round(rdef.turn_s / period_s)))
+        self._plan = [STOP] * n_stop + [BACKWARD] * n_back  # the forced part before the turn
+        self.horizon = max(1, int(round(rdef.horizon_s / period_s)))
+        self._k = -1  # packets into the response (-1: idle)
+        self._turn = TURN_LEFT
+
+    @property
+    def idle(self) -> bool:
+        return self._k < 0
+
+    @property
+    def length(self) -> int:
+        """Packets of one response."""
+        return len(self._plan) + self.n_turn
+
+    def fires(self, value: float) -> bool:
+        """The firing rule on the watched prediction (the largest of them): value > threshold."""
+        return bool(value > self.threshold)
+
+    def step(self, value: float) -> Optional[tuple[int, float, bool]]:
+        """The reflex's ``(action, mu, fired)`` for the next transition, given the watched prediction ``value`` at
+        this packet; None when it is idle and does not fire (the behaviour acts)."""
+        fired = False
+        if self._k < 0:
+            if not self.fires(value):
+                return None
+            self._k, fired = 0, True
+        k = self._k
+        if k < len(self._plan):
+            action, mu = self._plan[k], 1.0
+        elif k == len(self._plan):
+            self._turn = TURN_LEFT if self.rng.random() < 0.5 else TURN_RIGHT
+            action, mu = self._turn, 0.5
+        else:
+            action, mu = self._turn, 1.0
+        self._k = k + 1 if k + 1 < self.length else -1
+        return action, mu, fired
+
+    def wheels(self, action: int) -> tuple[float, float]:
+        left, right = self.commands[action]
+        return float(left), float(right)
+
+    def reset(self) -> None:
+        self._k = -1
+
+
+def reflex_values(y: np.ndarray, idx: Sequence[int]) -> float:
+    """The watched prediction: the largest of the watched GVFs' predictions at this packet."""
+    return float(max(y[i] for i in idx)) if len(idx) else float("nan")
