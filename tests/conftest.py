@@ -17,3 +17,42 @@ def compose():
             return hydra_compose(config_name=config_name, overrides=list(overrides))
 
     return _compose
+
+
+@pytest.fixture(scope="session")
+def handmade_adviser():
+    """``make(cfg, folder, level=1200)``: an adviser for experiment=reflex_control's question over its features,
+    least-squares fitted to "a centre light bump reads above ``level`` and no bumper is closed" (the reflex then fires
+    on approach, whatever was learned), saved to ``folder`` for ``adviser.uri=folder``."""
+    import numpy as np
+
+    def make(cfg, folder, level: float = 1200.0):
+        from omegaconf import OmegaConf
+
+        from transfer.advisers import Adviser
+        from transfer.config import transfer_inputs
+        from transfer.control.arm import control_topology
+
+        inputs = transfer_inputs(cfg)
+        topo, _, _ = control_topology(inputs, [])
+        spec = topo.specs[0]
+        grid = np.linspace(0, 3000, 41)
+        cl, cr = (g.ravel() for g in np.meshgrid(grid, grid))
+        rows = {s.name: np.zeros(2 * cl.size) for s in inputs.features.signals}
+        rows["light_bump_center_left_signal"] = np.tile(cl, 2)
+        rows["light_bump_center_right_signal"] = np.tile(cr, 2)
+        rows["bump"] = np.repeat([0.0, 1.0], cl.size)
+        y = ((np.maximum(rows["light_bump_center_left_signal"], rows["light_bump_center_right_signal"]) > level)
+             & (rows["bump"] == 0)).astype(float)
+        active = spec.encode_table(rows)
+        X = np.zeros((len(y), spec.n_features))
+        np.put_along_axis(X, active, 1.0, axis=1)
+        w, *_ = np.linalg.lstsq(X, y, rcond=None)
+        q = OmegaConf.to_object(cfg.transfer.questions)[0]
+        steps = int(q.timescales[0])
+        adv = Adviser(names=[f"adv_{q.name}_{steps}"], targets=[f"q/{q.name}"], gammas=[1 - 1 / steps],
+                      form="cumulative", spec=spec.describe(), weights=w[None, :], meta={"handmade": True})
+        adv.save(folder)
+        return folder
+
+    return make

@@ -30,21 +30,25 @@ sim:
     # p_end_turn, the largest importance ratio of the forward question (1 / p_end_turn: 20 here, 67 at wander's
     # default 0.015, where GTD's updates were too noisy to learn the question in 10 minutes)
     p_end_turn: 0.05
-learner:                # the real GVFs (on the robot): GTD(lambda), off-policy
+# The real GVFs (on the robot) and the advisers (in simulation) learn by GTD(lambda) with importance sampling.  beta
+# = 0 (no gradient correction: importance-sampled off-policy TD(lambda)) was the best-calibrated on this question in
+# 10 minutes of nominal wander data against counterfactual ground truth; beta = 0.01 / 0.05 biased every prediction
+# up by 0.2-0.3, beta = 0.2 / 0.5 diverged (README, "Predictions that act").
+learner:
   algorithm: gtd
   form: cumulative
   lam: 0.5
   alpha: 0.1
-  beta: 0.05
+  beta: 0.0
 adviser:
   register: false
-  learner:              # the advisers' own learner in simulation
+  learner:
     algorithm: gtd
     trace: accumulating
     form: cumulative
     lam: 0.5
     alpha: 0.1
-    beta: 0.05
+    beta: 0.0
 control:
   duration_s: 600.0
   counterfactual: true
@@ -81,6 +85,11 @@ transfer:
       - [light_bump_center_right_signal, bump]
       - [light_bump_front_right_signal, bump]
       - [light_bump_right_signal, bump]
+      - [light_bump_left_signal, light_bump_front_left_signal]          # neighbours: the bearing of what is seen
+      - [light_bump_front_left_signal, light_bump_center_left_signal]
+      - [light_bump_center_left_signal, light_bump_center_right_signal]
+      - [light_bump_center_right_signal, light_bump_front_right_signal]
+      - [light_bump_front_right_signal, light_bump_right_signal]
     tilings: 4
     tiles: 8
     history: 0

@@ -47,7 +47,8 @@ def plot_episode(path: Path, t: np.ndarray, onsets: np.ndarray, value: np.ndarra
         b.axvline(t[f], color="tab:green", lw=0.6, alpha=0.6)
     b.set_xlabel(f"time (s): first {window_s:g} s (red: bump onsets, green: firings)")
     b.set_ylabel("prediction")
-    b.legend(loc="upper right")
+    if b.get_legend_handles_labels()[0]:
+        b.legend(loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

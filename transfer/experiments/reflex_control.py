@@ -75,7 +75,8 @@ def run(cfg, out_dir: Path) -> dict:
     rdef.check(period, robot.robot.wheels.max_speed)
     tracker = tracker_for(cfg)
     sweep = sweep_name(cfg)
-    base = {"setting": inputs.setting, "arm": inputs.arm.name, "reflex": rdef.name, "seed": str(cfg.seed),
+    base = {"setting": inputs.setting, "arm": inputs.arm.name, "reflex": rdef.name, "reflex_source": rdef.source,
+            "seed": str(cfg.seed),
             "sweep": sweep, sweep_tag(sweep): "1", "git_commit": git_commit(), "sim_domain": plan.sim_domain,
             "robot_domain": robot.domain.name}
     advisers, _ = obtain_advisers(inputs, plan, tracker, {**base, "stage": "adviser"})

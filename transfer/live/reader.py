@@ -5,11 +5,13 @@
 1. appends the bytes to the capture (``.oi`` + ``.times.csv``, flushed: a crash keeps them),
 2. parses them (:meth:`.parser.StreamParser.feed`, scan only: exactly the frames the offline reader finds),
 3. checks the hazard bits of every frame just parsed (:meth:`.parser.StreamParser.flags`, from the frames' bytes) --
-   bumps, wheel drops, cliffs, while driving -- and on the first one sends the safe stop itself
+   bumps, wheel drops, cliffs while driving (``stop_on``: which of them; default all, and a closed loop whose
+   behaviour and reflex handle bumps leaves them out) -- and on the first one sends the safe stop itself
    (:meth:`.link.RobotLink.safe_stop`: Drive Direct 0 0, then Stop),
 4. hands the frames to the learner through a queue (the parser's chunks, decoded to table rows by the learner's
    thread; never dropped), and
-5. sends the behaviour's wheel command for the frame count, if it changed.
+5. sends the behaviour's wheel command for the frame count, if it changed (an open-loop schedule; a closed loop's
+   commands depend on the learner's predictions and are sent from the learner's thread, ``transfer.live.control``).
 
 So the time from a hazard frame's arrival to the stop is one read's work (capture, scan, check: well under a
 millisecond of interpreter time), whatever the learner's backlog.  It ends the stream itself when ``duration_s`` is reached, at a hazard, when the robot goes silent
@@ -53,12 +55,17 @@ class StreamReader(threading.Thread):
 
     def __init__(self, link: RobotLink, capture: CaptureWriter, parser: StreamParser, frames: queue.Queue,
                  packet_ids: list[int], t0: float, schedule: np.ndarray | None = None,
-                 duration_s: float | None = None, stream_timeout_s: float = 1.0, drain_s: float = 0.3):
+                 duration_s: float | None = None, stream_timeout_s: float = 1.0, drain_s: float = 0.3,
+                 stop_on: tuple[str, ...] = HAZARDS):
         super().__init__(name="live-reader", daemon=True)
         self.link, self.capture, self.parser, self.frames_out = link, capture, parser, frames
         self.packet_ids = list(packet_ids)
         self.t0 = t0  # the session's clock origin: the sidecar's times are seconds since t0
         self.schedule = schedule
+        unknown = [h for h in stop_on if h not in HAZARDS]
+        if unknown:
+            raise ValueError(f"control.live_stop_on: unknown hazard(s) {unknown} (known: {list(HAZARDS)})")
+        self.stop_on = tuple(stop_on)  # the hazards that stop a driving robot (default: all of HAZARDS)
         self.duration_s = duration_s
         self.stream_timeout_s = float(stream_timeout_s)
         self.drain_s = float(drain_s)
@@ -137,6 +144,7 @@ class StreamReader(threading.Thread):
             return False
         first = self.frames
         self.frames += chunk.n_frames
+        chunk.read_at = now  # when the read holding these frames returned (a closed loop's latency starts here)
         stopped = live and self.link.driving and self._check(chunk, first, now)
         self.frames_out.put(chunk)
         if live and not stopped and self.schedule is not None:
@@ -148,11 +156,13 @@ class StreamReader(threading.Thread):
 
     def _check(self, chunk: Chunk, first: int, read_at: float) -> bool:
         """The hazard bits of every frame of the read; at the first one, the safe stop, sent from here."""
-        bits = self.parser.flags(chunk, HAZARDS)
+        if not self.stop_on:
+            return False
+        bits = self.parser.flags(chunk, self.stop_on)
         if not bits.any():
             return False
         row = int(np.flatnonzero(bits.any(axis=1))[0])
-        hit = [c for c, b in zip(HAZARDS, bits[row]) if b]
+        hit = [c for c, b in zip(self.stop_on, bits[row]) if b]
         self._decide("safety", f"safety stop: {', '.join(hit)} while driving (frame {first + row})")
         self._stop_robot()
         self.hazard = {"frame": first + row, "bits": hit, "read_at": read_at}

@@ -72,6 +72,7 @@ __all__ = ["run_session", "SessionEnd", "stream_packets", "SAFETY_PACKETS", "pre
 #: Packets streamed in addition when the session drives: 7 bumps and wheel drops, 9-12 cliffs.
 SAFETY_PACKETS = (7, 9, 10, 11, 12)
 _DRIVABLE = ("spin_constant", "spin_random_speed")  # open-loop behaviours: the command depends on time only
+_CLOSED_LOOP = ("wander",)  # closed-loop behaviours: the command depends on the frames (transfer.live.control)
 
 
 @dataclass
@@ -89,8 +90,11 @@ def predictions_path(capture: str | Path) -> Path:
 
 def stream_packets(cfg, drive: bool) -> list[int]:
     """The packet ids the experiment's signals come from (in id order), plus the safety packets when driving."""
+    from ..sim2real.questions import signal_sources
+
     T = cfg.transfer
-    names = [s.name for s in T.features.signals] + [q.target for q in T.questions]
+    names = [c for n in [s.name for s in T.features.signals] + [q.target for q in T.questions]
+             for c in signal_sources(n)]  # a derived signal (bump) streams its sources
     ids = set()
     for name in names:
         f = FIELDS.get(name)
@@ -113,13 +117,20 @@ def _robot_name(cfg) -> str:
     return str(name)
 
 
-def _schedule(cfg):
-    """The behaviour's (left, right) wheel command per frame, or None for a robot standing still."""
+def _behaviour(cfg):
+    """The behaviour of ``behaviour=`` (its config from the experiment's ``sim.behaviour`` when it names the same one,
+    else ``conf/sim/behaviour/``), or None for a robot standing still."""
     if not cfg.behaviour:
+        if cfg.reflex.name != "none":
+            raise ValueError(f"reflex={cfg.reflex.name}: a reflex takes over from a driving robot's behaviour; give a "
+                             f"closed-loop one (behaviour=wander), or reflex=none")
         return None
-    if cfg.behaviour not in _DRIVABLE:
-        raise ValueError(f"behaviour: {cfg.behaviour!r} is not supported live (choose one of {list(_DRIVABLE)}: "
-                         f"open-loop behaviours; a closed-loop one like wander would run into the safety stop)")
+    if cfg.behaviour not in _DRIVABLE + _CLOSED_LOOP:
+        raise ValueError(f"behaviour: {cfg.behaviour!r} is not supported live (choose one of "
+                         f"{list(_DRIVABLE + _CLOSED_LOOP)})")
+    if cfg.reflex.name != "none" and cfg.behaviour not in _CLOSED_LOOP:
+        raise ValueError(f"reflex={cfg.reflex.name}: a reflex takes over from a closed-loop behaviour "
+                         f"({list(_CLOSED_LOOP)}), not from behaviour={cfg.behaviour} (a fixed schedule)")
     from sim.behaviour import make_behaviour
     from sim.config import BEHAVIOUR_CONFIGS, CONF_DIR
 
@@ -127,9 +138,38 @@ def _schedule(cfg):
         OmegaConf.load(Path(CONF_DIR) / "sim" / "behaviour" / f"{cfg.behaviour}.yaml")
     bcfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(BEHAVIOUR_CONFIGS[cfg.behaviour]), node))
     max_speed = float(OmegaConf.select(cfg, "sim.robot.wheels.max_speed", default=500.0))
-    beh = make_behaviour(bcfg, np.random.default_rng(int(cfg.seed)), STREAM_PERIOD_S, max_speed)
+    return make_behaviour(bcfg, np.random.default_rng(int(cfg.seed)), STREAM_PERIOD_S, max_speed)
+
+
+def _schedule(cfg, beh):
+    """An open-loop behaviour's (left, right) wheel command per frame (None: closed loop or standing still)."""
+    if beh is None or beh.needs_feedback:
+        return None
     n = int(math.ceil((cfg.duration_s or 3600.0) / STREAM_PERIOD_S)) + 1
     return np.rint(beh.schedule(n))
+
+
+def _stop_on(cfg) -> tuple:
+    """The hazards that stop the driving robot: ``control.live_stop_on``, or all of them (as without a reflex)."""
+    from .reader import HAZARDS
+
+    chosen = OmegaConf.select(cfg, "control.live_stop_on")
+    return HAZARDS if chosen is None else tuple(chosen)
+
+
+def _closed_loop(cfg, topo, hordes, beh, link, out: Path):
+    """The learner of a closed-loop session: the control loop (the reflex of ``reflex=``), sending from this thread."""
+    from ..control.loop import ControlLoop
+    from ..control.reflex import Reflex
+    from .control import ControlLearner, decisions_path
+
+    rdef = OmegaConf.to_object(cfg.reflex)
+    reflex = Reflex(rdef, STREAM_PERIOD_S, np.random.default_rng([int(cfg.seed), 0x7EF1E7]),
+                    forward_mm_s=beh.wheels(0)[0]) if rdef.enabled else None
+    loop = ControlLoop(topo, hordes, cfg.transfer.questions if not OmegaConf.is_config(cfg.transfer.questions) else
+                       OmegaConf.to_object(cfg.transfer.questions), OmegaConf.to_object(cfg.transfer.features), beh,
+                       reflex, rdef.watched() if rdef.enabled else ())
+    return ControlLearner(loop, link.drive_direct, STREAM_PERIOD_S, decisions_path(out))
 
 
 def _learning_setup(cfg, tracker):
@@ -140,18 +180,15 @@ def _learning_setup(cfg, tracker):
     if plan.calibration.mode == "loo":
         raise ValueError("transfer.calibration.mode=loo leaves the scored log out of the calibration, and a live "
                          "session scores no log: use mode=all (calibrated on every log of transfer.calibration.logs)")
-    names = list(dict.fromkeys([s.name for s in inputs.features.signals] + [q.target for q in inputs.questions]))
-    for q in inputs.questions:
-        f = FIELDS.get(q.target)
-        if q.threshold is None and (f is None or f.low is None or f.high is None):
-            raise ValueError(f"transfer.questions: '{q.name}' target '{q.target}' has no range in the log schema; "
-                             f"offline it is taken from the whole log, which a live session does not have")
-    zeros = pd.DataFrame({n: np.zeros(2) for n in names})
-    table, ranges = question_table(zeros, inputs.questions, inputs.features, "live set-up")
+    from ..control.arm import learning_columns
+
+    # the learning table's columns from the signal names alone (feature signals, cumulants, rho of off-policy
+    # questions): every target needs a schema range or a threshold (offline the range comes from the whole log)
+    columns, ranges = learning_columns(inputs.questions, inputs.features, "live set-up")
     tags = {"setting": inputs.setting, "arm": inputs.arm.name, "seed": str(cfg.seed), "sim_domain": plan.sim_domain,
             "experiment": cfg.experiment.name}
     advisers, _ = obtain_advisers(inputs, plan, tracker, tags)
-    topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
+    topo, hordes, real_names = arm_topology(inputs, columns, ranges, advisers, plan.bank)
     return topo, hordes, real_names, advisers
 
 
@@ -331,7 +368,12 @@ class _Session:
         first_step = self.learner.steps
         slow_before = self.learner.slow_steps
         try:
-            self.learner.learn(self.parser.decode(chunks))
+            frames = self.parser.decode(chunks)
+            if hasattr(self.learner, "loop"):  # the closed loop: each frame's read time, for the command's latency
+                read_at = np.concatenate([np.full(c.n_frames, getattr(c, "read_at", np.nan)) for c in chunks])
+                self.learner.learn(frames, read_at=read_at)
+            else:
+                self.learner.learn(frames)
         except Exception as e:
             self.fail(e)
         finally:  # the points of every step learned, those of a chunk cut short by an error included
@@ -396,8 +438,10 @@ def run_session(cfg) -> SessionEnd:
                          "`python -m sim.serve`)")
     robot = _robot_name(cfg)
     baud = int(cfg.baud or BAUD[robot])
-    schedule = _schedule(cfg)
-    ids = stream_packets(cfg, drive=schedule is not None)
+    beh = _behaviour(cfg)
+    schedule = _schedule(cfg, beh)
+    closed = beh is not None and beh.needs_feedback
+    ids = stream_packets(cfg, drive=beh is not None)
     end = SessionEnd("", 1, "FAILED")
     link = session = tracker = None
     with _Signals() as sig:
@@ -406,18 +450,21 @@ def run_session(cfg) -> SessionEnd:
             tracker = tracker_from(OmegaConf.to_object(cfg.tracking), cfg.experiment.name)
             topo, hordes, real_names, advisers = _learning_setup(cfg, tracker)
             headline = [n for n in cfg.experiment.headline if n in topo.names] or real_names[:3]
-            learner = LiveLearner(topo, hordes, cfg.transfer.questions, cfg.transfer.features, STREAM_PERIOD_S)
+            out = Path(cfg.out)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            learner = _closed_loop(cfg, topo, hordes, beh, link, out) if closed else \
+                LiveLearner(topo, hordes, cfg.transfer.questions, cfg.transfer.features, STREAM_PERIOD_S)
             learner.warm_up()
             session = _Session(cfg, link, learner, headline, schedule)
-            out = Path(cfg.out)
             arm = cfg.adviser.arm
             tags = {"stage": "live", "arm": arm, "setting": cfg.transfer.setting, "seed": str(cfg.seed),
                     "experiment": cfg.experiment.name, "port": str(cfg.port), "robot": robot, "capture": str(out),
-                    "behaviour": str(cfg.behaviour or "none"), "packets": ",".join(map(str, ids))}
+                    "behaviour": str(cfg.behaviour or "none"), "packets": ",".join(map(str, ids)),
+                    "reflex": str(cfg.reflex.name), "stop_on": ",".join(_stop_on(cfg))}
             meta = {"robot": robot, "source_format": "oi", "source_file": str(out), "notes": "transfer.live session",
                     "recorded_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                     "port": str(cfg.port), "baud": baud, "packets": ids, "experiment": cfg.experiment.name,
-                    "arm": arm, "behaviour": cfg.behaviour}
+                    "arm": arm, "behaviour": cfg.behaviour, "reflex": cfg.reflex.name}
             run_name = f"{cfg.transfer.setting}-live-{arm}-{_dt.datetime.now():%Y%m%d-%H%M%S}"
             with tracker.run(run_name, tags) as run, CaptureWriter(out, meta) as capture:
                 session.run, session.capture, session.sender = run, capture, _MetricsSender(run)
@@ -456,7 +503,8 @@ def _run(cfg, session: _Session, link: RobotLink, ids, sig: _Signals, out: Path)
     """The stream, the stop, the drain, the catch-up, the saving; then the end (raised again for MLflow's status)."""
     reader = session.reader = StreamReader(
         link, session.capture, session.parser, session.queue, ids, session.t0, session.schedule,
-        None if cfg.duration_s is None else float(cfg.duration_s), float(cfg.stream_timeout_s), float(cfg.drain_s))
+        None if cfg.duration_s is None else float(cfg.duration_s), float(cfg.stream_timeout_s), float(cfg.drain_s),
+        _stop_on(cfg))
     sig.stream(session.on_signal)  # from here on a signal is recorded and handled, never raised
     switch = sys.getswitchinterval()
     sys.setswitchinterval(min(switch, _SWITCH_S))  # the reader gets the interpreter within ~1 ms of its data
@@ -551,6 +599,12 @@ def _finish(cfg, session: _Session, link: RobotLink, out: Path) -> None:
         saved.append(preds)
     if attempt("save the config", lambda: cfg_path.write_text(OmegaConf.to_yaml(cfg, resolve=True))):
         saved.append(cfg_path)
+    closed = hasattr(session.learner, "loop")
+    if closed:
+        from .control import decisions_path
+
+        if attempt("close the decisions", session.learner.close):
+            saved.append(decisions_path(out))
     session.capture.close()
     stats = session.stats(now)
     hazard = r.hazard or {}
@@ -578,7 +632,11 @@ def _finish(cfg, session: _Session, link: RobotLink, out: Path) -> None:
                        # stop was written (flushed: on a pty, until the virtual robot read it)
                        "hazard_frame": hazard.get("frame"), "hazard_read_at_s": since_t0(hazard.get("read_at")),
                        "hazard_to_stop_ms": ms_after_hazard(link.stop_written_at),
-                       "hazard_to_stop_flushed_ms": ms_after_hazard(link.stop_flushed_at)}
+                       "hazard_to_stop_flushed_ms": ms_after_hazard(link.stop_flushed_at),
+                       "stop_on": list(r.stop_on)}
+    if closed:  # the closed loop: the decisions, the reflex's firings, frame-to-command latency
+        session.summary["control"] = {"decisions": str(saved[-1]) if saved and saved[-1].name.endswith(
+            ".decisions.csv") else None, **session.learner.stats()}
     run = session.run
     try:
         session.sender.close()
@@ -587,6 +645,9 @@ def _finish(cfg, session: _Session, link: RobotLink, out: Path) -> None:
         final["live/duration_s"] = session.summary["duration_s"]
         if session.summary["hazard_to_stop_ms"] is not None:
             final["live/hazard_to_stop_ms"] = session.summary["hazard_to_stop_ms"]
+        for k, v in session.summary.get("control", {}).items():
+            if isinstance(v, (int, float)) and v is not None:
+                final[f"control/{k}"] = float(v)
         run.log_metrics(final)
         for p in (out, session.capture.sidecar, *saved):
             run.log_artifact(p)

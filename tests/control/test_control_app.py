@@ -1,0 +1,88 @@
+"""``experiment=reflex_control`` end to end, in seconds: a short closed-loop episode in simulation with the reflex on a
+(hand-made, frozen) adviser's prediction, and one without a reflex, both tracked in MLflow; their outputs (summary
+metrics, every firing logged, the per-packet decisions) and the control report over the two."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+OVERRIDES = ["experiment=reflex_control", "control.duration_s=12", "sim.behaviour.p_turn=0", "progress=false",
+             "plot.enabled=true", "transfer.sweep=reflex-test", "seed=2"]
+
+
+CONF = Path(__file__).resolve().parents[2] / "conf"
+
+
+@pytest.fixture(scope="module")
+def episodes(tmp_path_factory, handmade_adviser):
+    from hydra import compose, initialize_config_dir
+
+    import transfer.config  # noqa: F401
+    from transfer.experiments import run
+
+    tmp = tmp_path_factory.mktemp("reflex-app")
+    root = [f"paths.root={tmp}", f"tracking.uri=sqlite:///{tmp}/mlflow.db"]
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        base = compose(config_name="config", overrides=OVERRIDES + root + ["adviser=frozen"])
+    folder = handmade_adviser(base, tmp / "adviser")
+    out = {}
+    for name, extra in {"reflex": ["adviser=frozen", f"adviser.uri={folder}", "reflex=bump", "reflex.source=adviser"],
+                        "none": ["adviser=none", "reflex=none"]}.items():
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            cfg = compose(config_name="config", overrides=OVERRIDES + root + extra)
+        out[name] = (run(cfg, tmp / name), tmp / name)
+    out["tmp"] = tmp
+    return out
+
+
+def test_summary_has_the_control_metrics_and_every_firing_is_logged(episodes):
+    metrics, out = episodes["reflex"]
+    summary = json.loads((out / "summary.json").read_text())["metrics"]
+    for key in ("control/collisions", "control/collisions_first_min", "control/collisions_per_min/1",
+                "control/firings", "control/false_alarms_per_min"):
+        assert key in summary, key
+    fired = pd.read_csv(out / "firings.csv")
+    assert len(fired) == summary["control/firings"] >= 1
+    assert {"t_s", "value", "threshold", "bump_within_horizon", "cf_bump", "false_alarm", "prevented"} <= set(fired)
+    assert (fired["value"] > fired["threshold"]).all()
+    ep = pd.read_parquet(out / "episode.parquet")
+    assert ep["fired"].sum() == len(fired) and (ep.loc[ep["fired"], "decided_by"] == 1).all()
+    # the decision made on packet k is logged in packet k + 1
+    np.testing.assert_array_equal(ep["action"].to_numpy()[1:], ep["decided_action"].to_numpy()[:-1])
+    assert (out / "episode.png").is_file()
+
+
+def test_the_reflex_fires_before_the_first_bump_of_the_episode_without_it(episodes):
+    """Same seed, straight at the wall: the episode without a reflex bumps at packet K; with the reflex it fired
+    before K and had not bumped by K + the horizon; the counterfactual of that firing bumps at K."""
+    from transfer.control.metrics import onsets
+
+    with_r, out_r = episodes["reflex"]
+    _, out_n = episodes["none"]
+    a, b = pd.read_parquet(out_r / "episode.parquet"), pd.read_parquet(out_n / "episode.parquet")
+    K = int(onsets((b["bump_left"] | b["bump_right"]).to_numpy())[0])
+    k = int(np.flatnonzero(a["fired"].to_numpy())[0])
+    assert k < K and not (a["bump_left"] | a["bump_right"]).to_numpy()[:K + 33].any()
+    first = pd.read_csv(out_r / "firings.csv").iloc[0]
+    assert first["k"] == k and bool(first["prevented"])
+    assert first["cf_first_s"] == pytest.approx((K - k) * 0.015)
+    assert with_r["control/prevented"] >= 1 and with_r["control/first_prevented_s"] == pytest.approx(k * 0.015)
+
+
+def test_control_report_over_the_sweep(episodes):
+    from transfer.control.report import control_report
+
+    tmp = episodes["tmp"]
+    table, doc, out_dir = control_report("reflex-test", f"sqlite:///{tmp}/mlflow.db", tmp / "reports")
+    assert set(table["cell"]) == {"no reflex", "frozen (on the adviser)"}
+    r = table.set_index("cell").loc["frozen (on the adviser)"]
+    none = table.set_index("cell").loc["no reflex"]
+    assert r["n_seeds"] == none["n_seeds"] == 1
+    assert r["reduction_first_min"] == pytest.approx(1 - r["collisions_first_min"] / none["collisions_first_min"])
+    for f in ("control_report.md", "control_report.json", "control_report.csv", "episodes.csv",
+              "collisions_per_minute.png"):
+        assert (out_dir / f).is_file(), f

@@ -1,0 +1,297 @@
+"""Comparison report of a prediction-driven control sweep: ``python -m transfer.control.report SWEEP_OR_EXPERIMENT``.
+
+Reads the ``stage=control`` runs (one per episode: ``experiment=reflex_control``) of an MLflow experiment or of one
+sweep (its membership tag), counts each (arm, reflex, seed) once -- its latest run; one that did not finish is shown
+as failed or running, never averaged -- and compares the cells over seeds (the seed is the unit: each seed is one
+virtual robot's episode, the same start and behaviour stream in every cell, so cells are paired by seed):
+
+* ``no reflex`` (``reflex=none``), ``from scratch`` (``adviser=none reflex=bump``: GVFs learned on the robot only) and
+  one cell per sim-trained arm with the reflex (``frozen``, ``prior``, ``warm_start``, ...);
+* per minute m: collisions per minute, mean over seeds with a 95 % Student-t interval (``transfer.evaluation.mean_ci``);
+* collisions in the first minute, and the reduction relative to no reflex, 1 - arm / none, per seed (paired) and as
+  the ratio of the means;
+* collisions avoided: over the whole episode relative to no reflex, and the bumps the reflex prevented (firings after
+  which driving forward would have bumped within the horizon, and the episode did not: the counterfactual);
+* false alarms per minute (firings after which driving forward would not have bumped within the horizon), firings per
+  minute, the time until the reflex first prevents a bump;
+* learning from scratch: the first minute whose collision rate (mean over seeds) is at most each sim-trained arm's
+  first-minute rate, and the collisions it costs on the way (its collisions in the minutes before).
+
+Writes ``<out>/<target>/control_report.md``, ``control_report.json``, ``control_report.csv`` (one row per cell),
+``episodes.csv`` (one row per episode) and ``collisions_per_minute.png``; logs them and the headline metrics to a
+summary run tagged ``stage=report``, ``report=control``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..evaluation import mean_ci
+from ..tracking import Tracker, resolve_uri, sweep_tag
+from .plots import plot_collisions_per_minute
+
+log = logging.getLogger(__name__)
+
+__all__ = ["control_runs", "episodes_table", "build_control_report", "write_control_report", "control_report", "main",
+           "NO_REFLEX", "SCRATCH"]
+
+NO_REFLEX, SCRATCH = "no reflex", "from scratch"
+GOAL_REDUCTION, GOAL_FALSE_ALARMS = 0.80, 1.0
+
+
+def control_runs(tracking_uri: str, target: str) -> list:
+    """The ``stage=control`` runs of the experiment named ``target``, else of the sweep ``target`` (any experiment)."""
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=tracking_uri)
+    exp = client.get_experiment_by_name(target)
+    if exp is not None:
+        ids, filt = [exp.experiment_id], "tags.stage = 'control'"
+    else:
+        ids = [e.experiment_id for e in client.search_experiments()]
+        filt = f"tags.stage = 'control' and tags.`{sweep_tag(target)}` = '1'"
+    runs, token = [], None
+    while True:
+        page = client.search_runs(ids, filt, max_results=1000, page_token=token)
+        runs += list(page)
+        token = page.token
+        if not token:
+            break
+    if not runs:
+        raise ValueError(f"control report: no stage=control runs in experiment or sweep '{target}' at {tracking_uri}")
+    return runs
+
+
+def cell_of(arm: str, reflex: str, source: str = "real") -> str:
+    """The cell of an episode: no reflex; from scratch; the arm's name (with ``reflex=bump`` on its real GVFs), with
+    the reflex's name or ``on the adviser`` when they differ."""
+    if reflex == "none":
+        return NO_REFLEX
+    name = SCRATCH if arm == "none" else arm
+    extra = [reflex] if reflex != "bump" else []
+    extra += ["on the adviser"] if source == "adviser" else []
+    return f"{name} ({', '.join(extra)})" if extra else name
+
+
+def episodes_table(runs: list) -> pd.DataFrame:
+    """One row per (arm, reflex, seed): the latest run's status and metrics."""
+    rows = []
+    for r in runs:
+        t = r.data.tags
+        rows.append({"run_id": r.info.run_id, "status": r.info.status, "start_time": r.info.start_time,
+                     "arm": t.get("arm", "?"), "reflex": t.get("reflex", "?"), "seed": int(t.get("seed", -1)),
+                     "reflex_source": t.get("reflex_source", "real"),
+                     "robot_domain": t.get("robot_domain", ""), "sim_domain": t.get("sim_domain", ""),
+                     "git_commit": t.get("git_commit", ""), **r.data.metrics})
+    df = pd.DataFrame(rows).sort_values("start_time").drop_duplicates(["arm", "reflex", "reflex_source", "seed"],
+                                                                     keep="last")  # the latest run, whole
+    df["cell"] = [cell_of(a, x, s) for a, x, s in zip(df["arm"], df["reflex"], df["reflex_source"])]
+    return df.sort_values(["cell", "seed"]).reset_index(drop=True)
+
+
+def _ci(values) -> dict:
+    m, lo, hi = mean_ci(values)
+    return {"mean": m, "low": lo, "high": hi, "n": int(np.isfinite(np.asarray(values, dtype=float)).sum())}
+
+
+def _minutes(df: pd.DataFrame) -> list[int]:
+    return sorted({int(c.rsplit("/", 1)[1]) for c in df.columns if c.startswith("control/collisions_per_min/")})
+
+
+def build_control_report(episodes: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
+    """(one row per cell, the report document)."""
+    done = episodes[episodes["status"] == "FINISHED"]
+    minutes = _minutes(done)
+    base = done[done["cell"] == NO_REFLEX].set_index("seed")
+    cells, doc = [], {"cells": {}, "minutes": minutes, "goal": {"reduction_first_min": GOAL_REDUCTION,
+                                                                   "false_alarms_per_min": GOAL_FALSE_ALARMS}}
+    order = [NO_REFLEX, SCRATCH] + sorted(c for c in episodes["cell"].unique() if c not in (NO_REFLEX, SCRATCH))
+    for cell in [c for c in order if c in set(episodes["cell"])]:
+        g = done[done["cell"] == cell].set_index("seed")
+        bad = episodes[(episodes["cell"] == cell) & (episodes["status"] != "FINISHED")]
+        row = {"cell": cell, "arm": g["arm"].iloc[0] if len(g) else "", "n_seeds": len(g),
+               "seeds": ",".join(map(str, sorted(g.index))), "runs_not_finished": len(bad),
+               "not_finished": ", ".join(f"seed {s}: {st}" for s, st in zip(bad["seed"], bad["status"]))}
+        curve = {m: _ci(g.get(f"control/collisions_per_min/{m}", pd.Series(dtype=float))) for m in minutes}
+        first = _ci(g.get("control/collisions_first_min", pd.Series(dtype=float)))
+        row.update({"collisions_first_min": first["mean"], "collisions_first_min_ci_low": first["low"],
+                    "collisions_first_min_ci_high": first["high"]})
+        total = _ci(g.get("control/collisions", pd.Series(dtype=float)))
+        row["collisions"] = total["mean"]
+        for key in ("false_alarms_per_min", "firings", "prevented", "first_prevented_s", "collisions_per_min"):
+            c = _ci(g.get(f"control/{key}", pd.Series(dtype=float)))
+            row[key], row[f"{key}_ci_low"], row[f"{key}_ci_high"] = c["mean"], c["low"], c["high"]
+        if "control/first_prevented_s" in g:
+            row["seeds_with_a_prevented_bump"] = int(np.isfinite(g["control/first_prevented_s"].to_numpy(float)).sum())
+        paired = sorted(set(g.index) & set(base.index))
+        if cell != NO_REFLEX and paired:
+            a = g.loc[paired, "control/collisions_first_min"].to_numpy(float)
+            b = base.loc[paired, "control/collisions_first_min"].to_numpy(float)
+            ok = b > 0
+            red = _ci(1.0 - a[ok] / b[ok])
+            row.update({"reduction_first_min": red["mean"], "reduction_first_min_ci_low": red["low"],
+                        "reduction_first_min_ci_high": red["high"], "n_paired": int(ok.sum()),
+                        "reduction_first_min_of_means": 1.0 - a.mean() / b.mean() if b.mean() > 0 else np.nan})
+            at, bt = g.loc[paired, "control/collisions"].to_numpy(float), base.loc[paired, "control/collisions"].to_numpy(float)
+            row["collisions_avoided"] = float(np.mean(bt - at))
+            row["reduction_total_of_means"] = 1.0 - at.mean() / bt.mean() if bt.mean() > 0 else np.nan
+        cells.append(row)
+        doc["cells"][cell] = {"row": row, "collisions_per_min": curve}
+    table = pd.DataFrame(cells)
+    doc["scratch_catch_up"] = _catch_up(doc)
+    doc["goals"] = _goals(table)
+    doc["episodes"] = int(len(episodes))
+    doc["code_versions"] = sorted(set(episodes["git_commit"]))
+    return table, doc
+
+
+def _catch_up(doc: dict) -> dict:
+    """For learning from scratch: the first minute whose mean collision rate is at most each sim-trained cell's
+    first-minute rate, and its collisions before then (the mean curve's)."""
+    cells = doc["cells"]
+    if SCRATCH not in cells:
+        return {}
+    minutes = doc["minutes"]
+    scratch = [cells[SCRATCH]["collisions_per_min"][m]["mean"] for m in minutes]
+    out = {}
+    for cell, c in cells.items():
+        if cell in (NO_REFLEX, SCRATCH):
+            continue
+        target = c["collisions_per_min"][minutes[0]]["mean"] if minutes else np.nan
+        reach = next((m for m, v in zip(minutes, scratch) if v <= target), None)
+        before = [v for m, v in zip(minutes, scratch) if reach is None or m < reach]
+        out[cell] = {"target_rate_per_min": target, "reached_in_minute": reach,
+                     "collisions_before": float(np.sum(before)),
+                     "excess_collisions_before": float(np.sum([v - target for v in before])),
+                     "text": (f"from scratch reaches {cell}'s first-minute rate ({target:.1f}/min) in minute {reach}, "
+                              f"after {np.sum(before):.1f} collisions ({np.sum([v - target for v in before]):.1f} more "
+                              f"than at that rate)") if reach is not None else
+                     (f"from scratch does not reach {cell}'s first-minute rate ({target:.1f}/min) within "
+                      f"{len(minutes)} minutes ({np.sum(before):.1f} collisions)")}
+    return out
+
+
+def _goals(table: pd.DataFrame) -> dict:
+    out = {}
+    for _, r in table.iterrows():
+        if r["cell"] in (NO_REFLEX,):
+            continue
+        red = r.get("reduction_first_min", np.nan)
+        fa = r.get("false_alarms_per_min", np.nan)
+        out[r["cell"]] = {"reduction_first_min": red, "meets_reduction": bool(np.isfinite(red) and red >= GOAL_REDUCTION),
+                          "false_alarms_per_min": fa, "meets_false_alarms": bool(np.isfinite(fa) and fa < GOAL_FALSE_ALARMS)}
+    return out
+
+
+def _fmt(v, pct=False) -> str:
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "–"
+    return f"{100 * v:.0f} %" if pct else f"{v:.2f}"
+
+
+def _md(table: pd.DataFrame, doc: dict, target: str) -> str:
+    lines = [f"# Control report: {target}", "",
+             f"{doc['episodes']} episodes; code versions: {', '.join(doc['code_versions'])}. Means over seeds with 95 % "
+             f"t-intervals; reduction = 1 - arm / no reflex, per seed (paired), in the first minute.", "",
+             "| cell | seeds | collisions, 1st min | reduction, 1st min | collisions, all | avoided vs no reflex | "
+             "prevented (counterfactual) | false alarms / min | firings | first prevented (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for _, r in table.iterrows():
+        ci = lambda k, pct=False: (f"{_fmt(r.get(k), pct)} [{_fmt(r.get(k + '_ci_low'), pct)}, "  # noqa: E731
+                                   f"{_fmt(r.get(k + '_ci_high'), pct)}]")
+        lines.append(f"| {r['cell']} | {r['n_seeds']}{' (+' + str(r['runs_not_finished']) + ' not finished)' if r['runs_not_finished'] else ''} "
+                     f"| {ci('collisions_first_min')} | {ci('reduction_first_min', True) if 'reduction_first_min' in r and np.isfinite(r.get('reduction_first_min', np.nan)) else '–'} "
+                     f"| {_fmt(r.get('collisions'))} | {_fmt(r.get('collisions_avoided'))} | {ci('prevented')} "
+                     f"| {ci('false_alarms_per_min')} | {_fmt(r.get('firings'))} | {ci('first_prevented_s')} |")
+    lines += ["", "Collisions per minute (mean [95 % CI]):", "",
+              "| cell | " + " | ".join(f"min {m}" for m in doc["minutes"]) + " |",
+              "|---|" + "---|" * len(doc["minutes"])]
+    for cell, c in doc["cells"].items():
+        lines.append(f"| {cell} | " + " | ".join(
+            f"{_fmt(c['collisions_per_min'][m]['mean'])} [{_fmt(c['collisions_per_min'][m]['low'])}, "
+            f"{_fmt(c['collisions_per_min'][m]['high'])}]" for m in doc["minutes"]) + " |")
+    if doc["scratch_catch_up"]:
+        lines += ["", "Learning from scratch:", ""] + [f"- {v['text']}" for v in doc["scratch_catch_up"].values()]
+    lines += ["", f"Goals (reduction >= {GOAL_REDUCTION:.0%} in the first minute, false alarms < {GOAL_FALSE_ALARMS:g} "
+                  f"per minute):", ""]
+    for cell, gl in doc["goals"].items():
+        lines.append(f"- {cell}: reduction {_fmt(gl['reduction_first_min'], True)} "
+                     f"({'met' if gl['meets_reduction'] else 'not met'}), false alarms {_fmt(gl['false_alarms_per_min'])}"
+                     f"/min ({'met' if gl['meets_false_alarms'] else 'not met'})")
+    return "\n".join(lines) + "\n"
+
+
+def write_control_report(table: pd.DataFrame, doc: dict, episodes: pd.DataFrame, out_dir: Path, target: str) -> list:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = [out_dir / "control_report.csv", out_dir / "episodes.csv", out_dir / "control_report.json",
+             out_dir / "control_report.md"]
+    table.to_csv(files[0], index=False)
+    episodes.to_csv(files[1], index=False)
+    files[2].write_text(json.dumps(doc, indent=1, default=lambda x: None if isinstance(x, float) and not np.isfinite(x)
+                                   else (x.item() if hasattr(x, "item") else str(x))))
+    files[3].write_text(_md(table, doc, target))
+    curves = {cell: {"minute": doc["minutes"], "n": c["row"]["n_seeds"],
+                     **{k: [c["collisions_per_min"][m][k] for m in doc["minutes"]] for k in ("mean", "low", "high")}}
+              for cell, c in doc["cells"].items()}
+    files.append(plot_collisions_per_minute(out_dir / "collisions_per_minute.png", curves,
+                                            f"{target}: collisions per minute"))
+    return files
+
+
+def _metrics(table: pd.DataFrame) -> dict:
+    out = {}
+    for _, r in table.iterrows():
+        key = re.sub(r"[^\w.\- /:]+", "", r["cell"]).strip().replace(" ", "_")  # MLflow's metric-name characters
+        for k in ("collisions_first_min", "reduction_first_min", "false_alarms_per_min", "collisions", "prevented",
+                  "first_prevented_s"):
+            v = r.get(k)
+            if v is not None and isinstance(v, (int, float)) and np.isfinite(v):
+                out[f"control/{k}/{key}"] = float(v)
+    return out
+
+
+def control_report(target: str, tracking_uri: str = "sqlite:///runs/mlflow.db", out_root: Path = Path("runs/reports"),
+                   log_to_mlflow: bool = True) -> tuple[pd.DataFrame, dict, Path]:
+    uri = resolve_uri(tracking_uri)
+    runs = control_runs(uri, target)
+    episodes = episodes_table(runs)
+    table, doc = build_control_report(episodes)
+    out_dir = Path(out_root) / target
+    files = write_control_report(table, doc, episodes, out_dir, target)
+    if log_to_mlflow:
+        from mlflow.tracking import MlflowClient
+
+        exp = MlflowClient(tracking_uri=uri).get_experiment(runs[0].info.experiment_id).name
+        with Tracker(uri, exp).run(f"control-report-{target}", tags={"stage": "report", "report": "control",
+                                                                     "sweep": target, sweep_tag(target): "1"}) as run:
+            run.log_metrics(_metrics(table))
+            for f in files:
+                run.log_artifact(f, "report")
+    return table, doc, out_dir
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m transfer.control.report", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("target", help="an MLflow experiment name (reflex_control) or a sweep id (transfer.sweep)")
+    p.add_argument("--tracking-uri", default="sqlite:///runs/mlflow.db")
+    p.add_argument("--out", type=Path, default=Path("runs/reports"), help="reports go to OUT/TARGET/")
+    p.add_argument("--no-log", action="store_true", help="do not log a summary run to MLflow")
+    a = p.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING)
+    table, doc, out_dir = control_report(a.target, a.tracking_uri, a.out, not a.no_log)
+    print((out_dir / "control_report.md").read_text())
+    print(f"report: {out_dir}/control_report.md  (json, csv, png beside it)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
