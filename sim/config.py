@@ -21,7 +21,7 @@ __all__ = [
     "ConfigError", "BaseConfig", "WheelsConfig", "CasterConfig", "EncoderConfig", "CliffSensorConfig",
     "IRSensorConfig", "BumperConfig", "RobotConfig", "TilesConfig", "StripConfig", "RandomStripsConfig",
     "WallConfig", "ObjectConfig", "Pose2D", "ArenaConfig", "ResponseConfig", "WheelDomainConfig",
-    "StreamDomainConfig", "StripJitterConfig", "DomainConfig", "PhysicsConfig", "SpinRandomSpeedConfig",
+    "StreamDomainConfig", "StripJitterConfig", "SceneFitConfig", "DomainConfig", "PhysicsConfig", "SpinRandomSpeedConfig",
     "SpinConstantConfig", "WanderConfig", "BEHAVIOUR_CONFIGS", "SimConfig", "load", "validate", "compose",
     "from_overrides", "apply_scene",
     "CONF_DIR", "ASSETS_DIR",
@@ -229,6 +229,16 @@ class StripJitterConfig:
 
 
 @dataclass
+class SceneFitConfig:
+    """What a calibration (``sim.calibrate``) found of one scene setting: its value per real log, fitted as a nuisance
+    parameter of that log, and the range of those values.  Informational: the arena does not apply it (a scene is
+    per log; the robot domain is shared)."""
+
+    per_log: Dict[str, float] = field(default_factory=dict)  # real log name -> fitted value
+    range: List[float] = field(default_factory=list)  # [low, high] of the fitted values
+
+
+@dataclass
 class DomainConfig:
     name: str
     reflectance: Dict[str, float]  # IR reflectance 0..1 per material
@@ -243,6 +253,9 @@ class DomainConfig:
     # dotted arena setting -> value: where the real scene differs from the modelled one (e.g. `walls.0.distance`,
     # `walls.1.bearing_deg`), applied by :func:`apply_scene` when the arena is laid out (as `layout_seed` is)
     scene: Dict[str, float] = field(default_factory=dict)
+    # dotted arena setting -> its per-log calibrated values and their range (written by sim.calibrate beside a robot
+    # domain); informational, NOT applied: a session that should use a fitted scene sets it itself
+    scene_fit: Dict[str, SceneFitConfig] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------------------------------------------- physics
@@ -515,42 +528,67 @@ def _validate_domain(d: DomainConfig, robot: RobotConfig) -> None:
             raise _err(f"domain.randomize.{path}", "not a numeric domain setting")
 
 
+def _arena_setting(arena: ArenaConfig, path: str, key: str):
+    """``(container, leaf, old value)`` of the dotted numeric arena setting ``path`` (``walls.0.distance``); raises
+    :class:`ConfigError` naming ``key`` for an unknown or non-numeric setting."""
+    obj = arena
+    parts = path.split(".")
+    try:
+        for part in parts[:-1]:
+            obj = obj[int(part)] if isinstance(obj, list) else (obj[part] if isinstance(obj, dict)
+                                                                  else getattr(obj, part))
+        leaf = parts[-1]
+        if isinstance(obj, list):
+            leaf = int(leaf)
+            old = obj[leaf]
+        elif isinstance(obj, dict):
+            old = obj[leaf]
+        else:
+            old = getattr(obj, leaf)
+    except (AttributeError, KeyError, IndexError, ValueError, TypeError):
+        raise _err(key, f"arena {arena.name!r} has no setting {path!r}") from None
+    if isinstance(old, bool) or not isinstance(old, (int, float)):
+        raise _err(key, f"not a numeric arena setting (arena {arena.name!r})")
+    return obj, leaf, old
+
+
 def apply_scene(arena: ArenaConfig, domain: DomainConfig) -> ArenaConfig:
     """``arena`` with ``domain.scene`` applied: a copy where each dotted setting (``walls.0.distance``) has the given
-    value; ``arena`` itself when the scene is empty.  Raises :class:`ConfigError` naming an unknown setting."""
+    value; ``arena`` itself when the scene is empty.  Raises :class:`ConfigError` naming an unknown setting.
+    (``domain.scene_fit`` is not applied: it only records what a calibration found per log.)"""
     if not domain.scene:
         return arena
     import copy
 
     out = copy.deepcopy(arena)
     for path in sorted(domain.scene):
-        obj = out
-        parts = path.split(".")
-        try:
-            for part in parts[:-1]:
-                obj = obj[int(part)] if isinstance(obj, list) else (obj[part] if isinstance(obj, dict)
-                                                                      else getattr(obj, part))
-            leaf = parts[-1]
-            if isinstance(obj, list):
-                old = obj[int(leaf)]
-            elif isinstance(obj, dict):
-                old = obj[leaf]
-            else:
-                old = getattr(obj, leaf)
-        except (AttributeError, KeyError, IndexError, ValueError, TypeError):
-            raise _err(f"domain.scene.{path}", f"arena {arena.name!r} has no setting {path!r}") from None
-        if isinstance(old, bool) or not isinstance(old, (int, float)):
-            raise _err(f"domain.scene.{path}", f"not a numeric arena setting (arena {arena.name!r})")
+        obj, leaf, old = _arena_setting(out, path, f"domain.scene.{path}")
         value = float(domain.scene[path])
         value = int(round(value)) if isinstance(old, int) else value
         if isinstance(obj, (list, dict)):
-            obj[int(leaf) if isinstance(obj, list) else leaf] = value
+            obj[leaf] = value
         else:
             setattr(obj, leaf, value)
     return out
 
 
+def _validate_scene_fit(a: ArenaConfig, d: DomainConfig) -> None:
+    for path, fit in d.scene_fit.items():
+        key = f"domain.scene_fit.{path}"
+        _arena_setting(a, path, key)
+        if len(fit.range) != 2 or not fit.range[0] <= fit.range[1]:
+            raise _err(f"{key}.range", f"expected [low, high] with low <= high, got {fit.range}")
+        if not fit.per_log:
+            raise _err(f"{key}.per_log", "no fitted value (expected {real log name: value})")
+        lo, hi = fit.range
+        tol = 1e-9 * max(1.0, abs(lo), abs(hi))
+        outside = {n: v for n, v in fit.per_log.items() if not lo - tol <= v <= hi + tol}
+        if outside:
+            raise _err(f"{key}.per_log", f"values {outside} lie outside the range {fit.range}")
+
+
 def _validate_arena(a: ArenaConfig, d: DomainConfig) -> None:
+    _validate_scene_fit(a, d)
     a = apply_scene(a, d)
     if len(a.size) != 2 or min(a.size) <= 0:
         raise _err("arena.size", f"expected (x, y) > 0, got {a.size}")

@@ -106,8 +106,11 @@ class CalibrationConfig:
     """Advisers from a simulator calibrated to real logs (``sim.calibrate``), without test leakage."""
 
     mode: str = "none"  # none | loo (calibrated on the other logs of `logs`, never the scored one) | all (optimistic)
+    # what the calibration minimises (sim.calibrate.objectives): statistics (signal statistics) | prediction (the
+    # zero-shot NRMSE on the calibration logs of an adviser for this experiment's questions)
+    objective: str = "statistics"
     logs: List[str] = field(default_factory=list)  # the pool of real logs (the experiment's `real` mapping reads them)
-    budget: int = 60  # simulations per calibration
+    budget: int = 60  # robot candidates per calibration (each simulates its scene profile: ~9-13 simulations)
     seed: int = 0  # CMA-ES seed; a calibration is cached by its logs' content, ranges, budget and seed
     n_jobs: int = 1  # parallel simulations inside one job (a sweep already runs jobs in parallel)
     max_s: Optional[float] = None  # calibrate on the first seconds of each log only
@@ -206,6 +209,7 @@ def adviser_plan(cfg, arm=None):
 
     from .arms import get_arm
     from .sim2real import AdviserPlan, CalibrationPlan
+    from .sim2real.sessions import check_variation
 
     arm = arm or get_arm(cfg.adviser.arm)
     T, A = cfg.transfer, cfg.adviser
@@ -219,19 +223,30 @@ def adviser_plan(cfg, arm=None):
         sim = OmegaConf.to_container(cfg.sim, resolve=True)
         sim["domain"] = OmegaConf.to_container(domain, resolve=True)
         domain_name = str(sim["domain"].get("name", ""))
+    variation = list(OmegaConf.to_object(T.session_variation))
+    if sim is not None:
+        check_variation(sim, variation)  # a domain's scene and the session variation must not name one setting
     C = T.calibration
     mapping = OmegaConf.to_container(cfg.real, resolve=True) if cfg.get("real") is not None else None
     calibration = CalibrationPlan(mode=str(C.mode), logs=[Path(p) for p in C.logs], budget=int(C.budget),
                                   seed=int(C.seed), n_jobs=int(C.n_jobs), max_s=C.max_s,
                                   mapping=mapping if mapping and "options" in mapping else None,
-                                  cache_dir=Path(cfg.paths.cache) / "calibrations", nested=bool(C.nested))
+                                  cache_dir=Path(cfg.paths.cache) / "calibrations", nested=bool(C.nested),
+                                  objective=str(C.objective),
+                                  # what the prediction objective's adviser learns: this experiment's questions, features
+                                  # and the advisers' learner, scored with the evaluation's mask
+                                  prediction={"questions": OmegaConf.to_container(T.questions, resolve=True),
+                                              "features": OmegaConf.to_container(T.features, resolve=True),
+                                              "learner": OmegaConf.to_container(A.learner, resolve=True),
+                                              "feature_defaults": OmegaConf.to_container(cfg.features, resolve=True),
+                                              "eps_tail": float(cfg.evaluation.eps_tail)})
     if n and not A.uri:
         calibration.check()
     if domain_name and calibration.mode != "none":
-        domain_name = f"{domain_name}-calibrated-{calibration.mode}"
+        domain_name = f"{domain_name}-{calibration.label()}"
     uris = [u.strip() for u in str(A.uri).split(",")] if A.uri else []
     return AdviserPlan(n=n, uris=uris, sim=sim, sim_domain=domain_name, sessions=int(T.sim_sessions),
-                       duration_s=float(T.sim_duration_s), variation=list(OmegaConf.to_object(T.session_variation)),
+                       duration_s=float(T.sim_duration_s), variation=variation,
                        seed=int(cfg.seed), learner=OmegaConf.to_object(A.learner),
                        register_name=f"{T.setting}_adviser" if A.register else None, cache_dir=Path(cfg.paths.cache),
                        calibration=calibration, progress=bool(cfg.progress))

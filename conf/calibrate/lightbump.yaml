@@ -1,16 +1,21 @@
-# What `python -m sim.calibrate` fits for the light-bump setting (experiment=lightbump_transfer), and how it scores
-# a simulation against the real logs (sim/calibrate/objectives/statistics.py documents the objective).
+# What `python -m sim.calibrate` fits for the light-bump setting (experiment=lightbump_transfer), how each log's scene
+# is searched, and (the `objective` group, conf/calibrate/objective/) how a simulation is scored against the real logs.
 #
 # params: dotted paths into the composed `sim` node -> [low, high] or [low, high, log] (searched on a log scale).
-#   domain.*  domain settings (sim/config.py DomainConfig); a missing per-sensor entry is the default (gain 1,
-#             offset 0, bearing 0);
-#   arena.*   scene settings: written to the output domain's `scene:` (applied to the arena by sim.arena.layout).
-# Every nominal value must lie inside its range (the search starts there).
+#   domain.*  ROBOT settings (sim/config.py DomainConfig), one value for every calibration log, fitted by CMA-ES; a
+#             missing per-sensor entry is the default (gain 1, offset 0, bearing 0); every nominal value must lie
+#             inside its range (the search starts there);
+#   arena.*   SCENE settings, fitted PER LOG for every robot candidate (sim/calibrate/scene.py: a grid over the range,
+#             then refinement); written to the output domain's `scene_fit:` (informational), not to `scene:`.
+defaults:
+  - objective: statistics   # objective=prediction (or calibrate/objective=prediction) for the adviser's zero-shot NRMSE
+  - _self_
+
 params:
-  # scene: the wall's distance from the robot's centre (nominal 0.19 m; R6_wall_2 was farther).  The wall's angle is
-  # not fitted for a single wall: the robot spins in place, so the angle only sets the phase, which the objective
-  # ignores (for the corner arena fit `arena.walls.1.bearing_deg`, the angle between the walls).
-  arena.walls.0.distance: [0.18, 0.42]
+  # scene, per log: the wall's distance from the robot's centre (nominal 0.19 m; R6_wall_2 was farther).  The wall's
+  # angle is not fitted for a single wall: the robot spins in place, so the angle only sets the phase, which neither
+  # objective depends on (for the corner arena fit `arena.walls.1.bearing_deg`, the angle between the walls).
+  arena.walls.0.distance: [0.15, 0.35]
   # wheel speeds: actual / commanded (the real Roombas spun at +53..64 / -58..71 mm/s when told +-50)
   domain.wheels.speed_gain_left: [0.8, 1.6]
   domain.wheels.speed_gain_right: [0.8, 1.6]
@@ -44,19 +49,12 @@ params:
   domain.light_bump.noise_std: [0.0, 30.0]
   domain.light_bump.noise_rel: [0.0, 0.3]
 
-objective:
-  signals: [light_bump_left_signal, light_bump_front_left_signal, light_bump_center_left_signal,
-            light_bump_center_right_signal, light_bump_front_right_signal, light_bump_right_signal]
-  encoders: [left_encoder_counts, right_encoder_counts]
-  start_s: 1.5          # skip the still second and the spin-up
-  quantiles: 100        # Wasserstein-1 on 100 mid-point quantiles per signal
-  grid_dt: 0.03         # s, resampling grid of the correlations
-  period_lags: 1.25     # autocorrelation over 1.25 spin periods (the period from the real encoders)
-  scale_floor: 20.0     # counts: per-signal normaliser max(std of the real signal, 20)
-  weights: {quantile: 1.0, acf: 1.0, xcorr: 0.5, wheels: 4.0}
+scene_search:           # each log's scene, per robot candidate (sim/calibrate/scene.py)
+  grid: 5               # points per scene parameter over its range (0.15, 0.20, ..., 0.35 m)
+  refine: 2             # levels of refinement around each log's best point: resolution (range / (grid - 1)) / 2^refine
 
-popsize: null           # CMA-ES population; null: 4 + 3 ln(d) (13 for the 27 parameters above)
+popsize: null           # CMA-ES population; null: 4 + 3 ln(d) (13 for the 26 robot parameters above)
 sigma0: 0.25            # initial step size in the unit box
 sim_seed: null          # simulator seed of every candidate (common random numbers); null: the calibration seed
 max_s: null             # use only the first max_s seconds of each real log (quick runs, tests)
-evaluate_on: []         # after fitting, also report nominal vs calibrated discrepancy on these logs
+evaluate_on: []         # after fitting, also report nominal vs calibrated objective on these logs (scene profiled)

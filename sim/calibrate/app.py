@@ -1,6 +1,11 @@
 """The command line: ``python -m sim.calibrate`` (a Hydra app on ``conf/calibrate.yaml``; ``--help`` lists the
 settings).  :func:`run_app` does the work on a composed config: read the logs, calibrate, write the domain file and
-the overlay, log the MLflow run, print the report (and the per-log evaluation of ``calibrate.evaluate_on``)."""
+the overlay, log the MLflow run, print the report (and the per-log evaluation of ``calibrate.evaluate_on``).
+
+The objective is the config group ``calibrate/objective`` (``conf/calibrate/objective/``); ``objective=prediction``
+and ``calibrate.objective.name=prediction`` are read as ``calibrate/objective=prediction`` (:func:`rewrite_list_args`).
+The ``prediction`` objective's questions, features and learner are the composed experiment's, typed by the transfer
+app's schema (:func:`experiment_inputs`)."""
 from __future__ import annotations
 
 import re
@@ -10,12 +15,13 @@ from pathlib import Path
 from . import objectives
 from .cache import read_logs
 from .domain_file import write_domain
-from .params import parse_params
+from .params import parse_params, split_params
 from .plot import overlay_plot
+from .scene import SceneSearch
 from .search import CalibrationResult, calibrate, evaluate_on
 from .tracking import log_to_tracker
 
-__all__ = ["run_app", "rewrite_list_args", "main"]
+__all__ = ["run_app", "rewrite_list_args", "experiment_inputs", "objective_of", "main"]
 
 
 def _real_paths(value) -> list[Path]:
@@ -24,6 +30,43 @@ def _real_paths(value) -> list[Path]:
     if isinstance(value, (list, tuple)) or (hasattr(value, "__iter__") and not isinstance(value, str)):
         return [Path(str(v)) for v in value]
     return [Path(s.strip()) for s in str(value).split(",") if s.strip()]
+
+
+def experiment_inputs(cfg) -> dict:
+    """What the ``prediction`` objective takes from the composed experiment, as the transfer app sees it (typed and
+    defaulted by ``transfer.config.Config``): the questions, the real GVFs' features (also the advisers'), the
+    advisers' learner, the feature defaults and the evaluation's ``eps_tail``."""
+    from omegaconf import OmegaConf
+
+    from transfer.config import Config
+
+    part = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ("transfer", "adviser", "features", "evaluation")
+            if cfg.get(k) is not None}
+    try:
+        t = OmegaConf.merge(OmegaConf.structured(Config), part)
+    except Exception as exc:  # omegaconf names the key
+        raise ValueError(f"calibrate.objective (prediction): the experiment's config does not fit the transfer "
+                         f"schema: {str(exc).splitlines()[0]}") from None
+    return {"questions": OmegaConf.to_container(t.transfer.questions, resolve=True),
+            "features": OmegaConf.to_container(t.transfer.features, resolve=True),
+            "learner": OmegaConf.to_container(t.adviser.learner, resolve=True),
+            "feature_defaults": OmegaConf.to_container(t.features, resolve=True),
+            "eps_tail": float(t.evaluation.eps_tail)}
+
+
+def objective_of(cfg):
+    """The objective of ``calibrate.objective`` (the ``prediction`` objective's unset inputs from the experiment)."""
+    from omegaconf import OmegaConf
+
+    node = OmegaConf.to_container(cfg.calibrate.objective, resolve=True) if cfg.calibrate.get("objective") else {}
+    if node.get("name", objectives.DEFAULT) == "prediction":
+        if not (cfg.get("transfer") and cfg.transfer.get("questions")):
+            raise ValueError("calibrate.objective (prediction): no transfer.questions in the composed config (choose "
+                             "an experiment with questions, e.g. experiment=lightbump_transfer)")
+        for k, v in experiment_inputs(cfg).items():
+            if node.get(k) is None:
+                node[k] = v
+    return objectives.from_node(node)
 
 
 def run_app(cfg, command: str | None = None) -> CalibrationResult:
@@ -37,7 +80,8 @@ def run_app(cfg, command: str | None = None) -> CalibrationResult:
     mapping = {k: v for k, v in real.items() if k != "path"} if "options" in real else None
     c = OmegaConf.to_container(cfg.calibrate, resolve=True)
     params = parse_params(c["params"])
-    obj = objectives.from_node(c.get("objective"))
+    obj = objective_of(cfg)
+    search = SceneSearch.from_node(c.get("scene_search"))
     logs = read_logs(paths, mapping=mapping, fmt=real.get("format"), max_s=c.get("max_s"))
     out = Path(cfg.out)
     name = out.stem
@@ -49,13 +93,14 @@ def run_app(cfg, command: str | None = None) -> CalibrationResult:
         exp = tracking.get("experiment_name") or (cfg.experiment.name if cfg.get("experiment") else "calibrate")
         tracker = Tracker(tracking.uri, exp, tracking.get("artifact_root"), retries=tracking.get("retries", 5))
     tags = {"stage": "calibrate", "setting": str(cfg.experiment.name) if cfg.get("experiment") else "",
-            "real_log": ",".join(r["name"] for r in logs), "sim_domain": name, "seed": str(cfg.seed)}
+            "real_log": ",".join(r["name"] for r in logs), "sim_domain": name, "seed": str(cfg.seed),
+            "objective": obj.name}
     run_name = f"calibrate-{name}-seed{cfg.seed}"
 
     def work(run):
         res = calibrate(sim_node, logs, params, obj, int(cfg.budget), int(cfg.seed), n_jobs=int(cfg.n_jobs),
                         popsize=c.get("popsize"), sigma0=float(c.get("sigma0", 0.25)), sim_seed=c.get("sim_seed"),
-                        progress=bool(cfg.progress))
+                        progress=bool(cfg.progress), scene_search=search)
         write_domain(res, out, name=name, command=command)
         plot = Path(cfg.plot) if cfg.get("plot") else None
         if plot is not None:
@@ -65,7 +110,7 @@ def run_app(cfg, command: str | None = None) -> CalibrationResult:
         _print_report(res, out, plot)
         extra = c.get("evaluate_on") or []
         if extra:
-            _print_evaluation(sim_node, res, extra, mapping, real.get("format"), obj, c.get("max_s"))
+            _print_evaluation(sim_node, res, extra, mapping, real.get("format"), obj, c.get("max_s"), search)
         return res
 
     if tracker is None:
@@ -74,44 +119,66 @@ def run_app(cfg, command: str | None = None) -> CalibrationResult:
         return work(run)
 
 
+def _terms(terms: dict) -> list[str]:
+    return [k for k in terms if k not in ("total", "error") and isinstance(terms[k], float)]
+
+
+def _scene_str(scene: dict) -> str:
+    return ", ".join(f"{p[len('arena.'):]} {v:.4g}" for p, v in scene.items())
+
+
 def _print_report(res: CalibrationResult, out: Path, plot: Path | None) -> None:
-    print(f"calibrated {len(res.params)} parameters on {len(res.logs)} log(s) in {len(res.history)} simulations "
-          f"({res.generations} CMA-ES generations of {res.popsize}, seed {res.seed})")
-    print(f"discrepancy: nominal {res.initial:.4f} -> calibrated {res.final:.4f}")
-    terms = [k for k in ("quantile", "acf", "xcorr", "wheels") if k in res.terms_final]
+    robot, scene = res.robot_params, res.scene_params
+    print(f"calibrated {len(robot)} robot parameters on {len(res.logs)} log(s), each log's scene ({len(scene)} "
+          f"parameter(s)) profiled out: {len(res.history)} candidates ({res.generations} CMA-ES generations of "
+          f"{res.popsize}, seed {res.seed}), {res.simulations} simulations")
+    print(f"objective ({res.settings['objective']['name']}): nominal {res.initial:.4f} -> calibrated {res.final:.4f}")
     print("  terms (nominal -> calibrated): " + ", ".join(
-        f"{k} {res.terms_initial[k]:.3f} -> {res.terms_final[k]:.3f}" for k in terms))
+        f"{k} {res.terms_initial[k]:.3f} -> {res.terms_final[k]:.3f}" for k in _terms(res.terms_final)
+        if k in res.terms_initial))
     for n, _ in res.logs:
-        print(f"  {n}: {res.per_log_initial[n]:.4f} -> {res.per_log_final[n]:.4f}")
-    print("parameters (nominal -> calibrated [range]):")
-    for p in res.params:
+        sc = f"   scene {_scene_str(res.scene_initial[n])} -> {_scene_str(res.scene_final[n])}" if scene else ""
+        print(f"  {n}: {res.per_log_initial[n]:.4f} -> {res.per_log_final[n]:.4f}{sc}")
+    for p in scene:
+        lo, hi = res.scene_range[p.path]
+        print(f"fitted scene range {p.path}: [{lo:.4g}, {hi:.4g}] (middle {(lo + hi) / 2:.4g}; searched "
+              f"[{p.low:g}, {p.high:g}])")
+    print("robot parameters (nominal -> calibrated [range]):")
+    for p in robot:
         print(f"  {p.path:45s} {res.nominal[p.path]:10.5g} -> {res.best[p.path]:10.5g}   [{p.low:g}, {p.high:g}"
               f"{', log' if p.log else ''}]")
     print(f"wrote {out}" + (f" and {plot}" if plot else ""))
 
 
-def _print_evaluation(sim_node, res, paths, mapping, fmt, obj, max_s) -> None:
+def _print_evaluation(sim_node, res, paths, mapping, fmt, obj, max_s, search) -> None:
     logs = read_logs([Path(p) for p in paths], mapping=mapping, fmt=fmt, max_s=max_s)
     seed = res.settings["sim_seed"]
-    nom = evaluate_on(sim_node, logs, obj, seed, res.settings["max_lag_steps"])
-    cal = evaluate_on(res.node, logs, obj, seed, res.settings["max_lag_steps"])
+    lag = res.settings.get("max_lag_steps")
+    scene = res.scene_params
+    nom = evaluate_on(sim_node, logs, obj, seed, lag, scene, search)
+    cal = evaluate_on(res.node, logs, obj, seed, lag, scene, search)
     fitted = {n for n, _ in res.logs}
-    print("discrepancy per log (nominal -> calibrated; * = a log the calibration was fitted to):")
+    print("objective per log, each at its best scene (nominal -> calibrated; * = a log the calibration was fitted to):")
     for r in sorted(logs, key=lambda r: r["name"]):
         n = r["name"]
+        sc = f"   scene {_scene_str(nom[n]['scene'])} -> {_scene_str(cal[n]['scene'])}" if scene else ""
         print(f"  {'*' if n in fitted else ' '} {n:28s} {nom[n]['total']:8.4f} -> {cal[n]['total']:8.4f}   "
-              + "  ".join(f"{k} {nom[n][k]:.3f}->{cal[n][k]:.3f}" for k in ("quantile", "acf", "xcorr", "wheels")))
+              + "  ".join(f"{k} {nom[n][k]:.3f}->{cal[n][k]:.3f}" for k in _terms(cal[n]) if k in nom[n]) + sc)
 
 
 _LIST_ARG = re.compile(r"^(\+{0,2})(real\.path|calibrate\.evaluate_on)=([^\[\]'\"]*,[^\[\]'\"]*)$")
+_OBJECTIVE_ARG = re.compile(r"^(?:objective|calibrate\.objective\.name)=([A-Za-z_]\w*)$")
 
 
 def rewrite_list_args(args: list[str]) -> list[str]:
-    """``real.path=A.txt,B.txt`` -> ``real.path=[A.txt,B.txt]`` (Hydra would read a bare comma as a sweep)."""
+    """``real.path=A.txt,B.txt`` -> ``real.path=[A.txt,B.txt]`` (Hydra would read a bare comma as a sweep);
+    ``objective=NAME`` and ``calibrate.objective.name=NAME`` -> ``calibrate/objective=NAME`` (the config group,
+    so that the objective's own settings come with it)."""
     out = []
     for a in args:
-        m = _LIST_ARG.match(a)
-        out.append(f"{m.group(1)}{m.group(2)}=[{m.group(3)}]" if m else a)
+        m, o = _LIST_ARG.match(a), _OBJECTIVE_ARG.match(a)
+        out.append(f"{m.group(1)}{m.group(2)}=[{m.group(3)}]" if m else f"calibrate/objective={o.group(1)}" if o
+                   else a)
     return out
 
 

@@ -1,10 +1,11 @@
 """Calibrations without test leakage, cached: a calibration on exactly the logs it is given, keyed by their content.
 
 :func:`calibrated` calibrates on exactly the logs it is given and caches the result under ``cache_dir`` by the
-sorted sha256 of those logs, the parameter ranges, budget, seed, objective and the nominal sim config (file lock +
-atomic rename, as :mod:`transfer.simcache`); :func:`calibrated_loo` is the leave-one-log-out form: the domain for
-scoring log k is calibrated on the other logs, and log k is never opened.  :func:`read_logs` is the one place the
-calibration reads real logs.
+sorted sha256 of those logs, the parameter ranges, budget, seed, objective, scene search and the nominal sim config
+(file lock + atomic rename, as :mod:`transfer.simcache`); :func:`calibrated_loo` is the leave-one-log-out form: the
+domain for scoring log k is calibrated on the other logs, and log k is never opened.  :func:`read_logs` is the one
+place the calibration reads real logs.  :func:`objective_node` is an objective's settings as
+``conf/calibrate/objective/<name>.yaml`` has them, with the caller's on top.
 """
 from __future__ import annotations
 
@@ -21,16 +22,20 @@ from transfer.provenance import content_hash as file_sha256  # the sha256 of a f
 from . import objectives
 from .domain_file import _plain
 from .objectives import CalibrationObjective
-from .params import Param, apply_params, parse_params
+from .params import Param, parse_params, split_params
 from .plot import overlay_plot
-from .search import calibrate
+from .scene import SceneSearch
+from .search import calibrate, robot_node
 from .tracking import log_to_tracker
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CAL_VERSION", "read_logs", "file_sha256", "calibration_key", "calibrated", "calibrated_loo"]
+__all__ = ["CAL_VERSION", "read_logs", "file_sha256", "calibration_key", "calibrated", "calibrated_loo",
+           "objective_node"]
 
-CAL_VERSION = 1  # bump when the objective or the search changes meaning (invalidates cached calibrations)
+# bump when the objective or the search changes meaning (invalidates cached calibrations).  2: the robot is fitted
+# jointly and each log's scene profiled out per candidate; the budget counts robot candidates; the prediction objective
+CAL_VERSION = 2
 
 
 def read_logs(paths: Sequence[Path | str], mapping: dict | None = None, fmt: str | None = None,
@@ -56,12 +61,12 @@ def read_logs(paths: Sequence[Path | str], mapping: dict | None = None, fmt: str
 def calibration_key(log_hashes: Sequence[str], params: Sequence[Param], budget: int, seed: int, sim_node: dict,
                     objective: CalibrationObjective, extra: dict | None = None) -> str:
     """Hash of everything a calibration depends on: the sorted sha256 of the logs used, the ranges, budget, seed,
-    objective and the nominal sim config (without ``gui``, ``seed`` and ``duration_s``, which the calibration sets
-    itself: the calibration seed and the logs' duration)."""
+    objective (its name and settings) and the nominal sim config (without ``gui``, ``seed`` and ``duration_s``, which
+    the calibration sets itself: the calibration seed and the logs' duration); ``extra``: the search's settings."""
     node = {k: v for k, v in sim_node.items() if k not in ("gui", "seed", "duration_s")}
     blob = {"version": CAL_VERSION, "logs": sorted(log_hashes), "params": [dataclasses.asdict(p) for p in params],
             "budget": int(budget), "seed": int(seed), "sim": node, "objective": dataclasses.asdict(objective),
-            "extra": extra or {}}
+            "objective_name": objective.name, "extra": extra or {}}
     return hashlib.sha256(json.dumps(blob, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -69,51 +74,64 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
                cache_dir: Path | str, params: dict | Sequence[Param] | None = None,
                objective: CalibrationObjective | dict | None = None, n_jobs: int = -1, max_s: float | None = None,
                popsize: int | None = None, sigma0: float = 0.25, progress: bool = False, tracker=None,
-               run_name: str | None = None, tags: dict | None = None) -> tuple[dict, str, bool]:
-    """The ``sim`` node calibrated on exactly ``real_paths`` (nothing else is read): ``(node, key, cached)``.
+               run_name: str | None = None, tags: dict | None = None,
+               scene_search: SceneSearch | dict | None = None) -> tuple[dict, str, bool]:
+    """The ``sim`` node with the robot calibrated on exactly ``real_paths`` (nothing else is read):
+    ``(node, key, cached)``.
 
-    ``node`` is ``sim_node`` with the fitted values set (its seed, duration and everything not fitted unchanged;
-    scene values in ``domain.scene``).  The calibration is cached as ``<cache_dir>/calib-<key>.json`` (fitted values,
-    the calibrated node, the result summary) under a file lock, so parallel jobs asking for the same calibration
-    compute it once (:func:`calibration_key`: the logs' sorted sha256, ranges, budget, seed, objective, nominal sim
-    config).  ``params`` default to ``conf/calibrate/lightbump.yaml`` (its ``objective`` too); ``mapping``: the real
-    logs' layout (a ``conf/real/*`` mapping dict, or None for built-in formats); ``tracker`` (a
-    :class:`transfer.tracking.Tracker`): when the calibration is computed, log it as a ``stage=calibrate`` run with
-    the curve, the fitted parameters and the overlay figure."""
+    ``node`` is ``sim_node`` with the fitted robot values set (its seed, duration and everything not fitted
+    unchanged); the per-log scenes are recorded in ``domain.scene_fit``, not applied (the fitted settings are not in
+    ``domain.scene``), so the session variation composes with it.  The calibration is cached as
+    ``<cache_dir>/calib-<key>.json`` (fitted values, the calibrated node, the result summary) under a file lock, so
+    parallel jobs asking for the same calibration compute it once (:func:`calibration_key`: the logs' sorted sha256,
+    ranges, budget, seed, objective, scene search, nominal sim config).  ``params`` default to
+    ``conf/calibrate/lightbump.yaml`` (its ``scene_search`` too); ``objective``: an objective, or a
+    ``calibrate.objective`` node (``name`` picks it, the rest are its settings on top of
+    ``conf/calibrate/objective/<name>.yaml``; default ``statistics``); ``mapping``: the real logs' layout (a
+    ``conf/real/*`` mapping dict, or None for built-in formats); ``tracker`` (a :class:`transfer.tracking.Tracker`):
+    when the calibration is computed, log it as a ``stage=calibrate`` run with the curve, the fitted parameters and
+    the overlay figure."""
     from transfer.locks import locked
 
     prm = _default_params() if params is None else (parse_params(params) if isinstance(params, dict)
                                                      else list(params))
     obj = objective if isinstance(objective, tuple(objectives.OBJECTIVES.values())) else objectives.from_node(
-        objective if objective is not None else _default_objective())
+        objective_node(**dict(objective or {})))
+    search = scene_search if isinstance(scene_search, SceneSearch) else SceneSearch.from_node(
+        scene_search if scene_search is not None else _conf_node("lightbump").get("scene_search"))
     paths = [Path(p) for p in real_paths]
     hashes = [file_sha256(p) for p in paths]
     key = calibration_key(hashes, prm, budget, seed, sim_node, obj,
-                          {"max_s": max_s, "popsize": popsize, "sigma0": sigma0})
+                          {"max_s": max_s, "popsize": popsize, "sigma0": sigma0,
+                           "scene_search": dataclasses.asdict(search)})
     path = Path(cache_dir) / f"calib-{key}.json"
+    robot, scene = split_params(prm)
     with locked(path):
         if path.exists():
-            best = json.loads(path.read_text())["fitted"]
-            return apply_params(sim_node, prm, [best[p.path] for p in prm]), key, True
+            doc = json.loads(path.read_text())
+            return robot_node(sim_node, robot, [doc["fitted"][p.path] for p in robot], scene,
+                              doc["scene_fit"]), key, True
         # looked up on the package at call time, as when this was one module: callers watch what a calibration
         # reads by patching sim.calibrate.read_logs (tests/test_transfer.py)
         from . import read_logs
 
         logs = read_logs(paths, mapping=mapping, max_s=max_s)
         result = calibrate(sim_node, logs, prm, obj, budget, seed, n_jobs=n_jobs, popsize=popsize, sigma0=sigma0,
-                           progress=progress)
+                           progress=progress, scene_search=search)
         if tracker is not None:
-            t = {"stage": "calibrate", "calibration_key": key, "real_log": ",".join(n for n, _ in result.logs)}
+            t = {"stage": "calibrate", "calibration_key": key, "real_log": ",".join(n for n, _ in result.logs),
+                 "objective": obj.name}
             t.update(tags or {})
             plot = overlay_plot(result, logs, sim_node, obj, Path(cache_dir) / f"calib-{key}-overlay.png")
             with tracker.run(run_name or f"calibrate-{key}", t) as run:
                 log_to_tracker(run, result, plot=plot)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(_plain({"key": key, "fitted": result.best, "node": result.node,
-                                          "result": result.summary()}), default=str))
+        tmp.write_text(json.dumps(_plain({"key": key, "fitted": result.best,
+                                          "scene_fit": result.node["domain"].get("scene_fit", {}) if scene else {},
+                                          "node": result.node, "result": result.summary()}), default=str))
         os.replace(tmp, path)
-        log.info("calibrated on %s: discrepancy %.4f -> %.4f -> %s", [n for n, _ in result.logs], result.initial,
-                 result.final, path)
+        log.info("calibrated on %s (%s): %.4f -> %.4f in %d simulations -> %s", [n for n, _ in result.logs], obj.name,
+                 result.initial, result.final, result.simulations, path)
         return result.node, key, False
 
 
@@ -141,5 +159,16 @@ def _default_params() -> list[Param]:
     return parse_params(_conf_node("lightbump")["params"])
 
 
-def _default_objective() -> dict:
-    return _conf_node("lightbump").get("objective", {})
+def objective_node(name: str = objectives.DEFAULT, **settings) -> dict:
+    """A ``calibrate.objective`` node: ``conf/calibrate/objective/<name>.yaml`` with ``settings`` on top (a setting
+    given as None keeps the file's)."""
+    import yaml
+
+    from ..config import CONF_DIR
+
+    objectives.get(name)  # a clear error for an unknown name
+    f = CONF_DIR / "calibrate" / "objective" / f"{name}.yaml"
+    node = (yaml.safe_load(f.read_text()) or {}) if f.is_file() else {}
+    node.update({k: v for k, v in settings.items() if v is not None})
+    node["name"] = name
+    return node

@@ -1,8 +1,10 @@
 """The fitted parameters: dotted paths into the ``sim`` node, their ranges, and the unit box CMA-ES searches.
 
 ``calibrate.params`` maps each path to ``[low, high]`` or ``[low, high, log]`` (searched on a log scale).
-``domain.*`` paths are domain settings; ``arena.*`` paths are scene settings, written to the domain's ``scene:``
-mapping (:attr:`sim.config.DomainConfig.scene`).  A parameter's value ``v`` in ``[low, high]`` is the point
+``domain.*`` (and ``behaviour.*``, ``physics.*``) paths are *robot* settings, one value for all the calibration logs;
+``arena.*`` paths are *scene* settings, fitted per log (:mod:`sim.calibrate.scene`; :func:`split_params`).  When a
+candidate is simulated, a scene value goes to the domain's ``scene:`` mapping (:attr:`sim.config.DomainConfig.scene`),
+which the arena applies.  A parameter's value ``v`` in ``[low, high]`` is the point
 ``u = (v - low) / (high - low)`` of the unit interval (``u = (ln v - ln low) / (ln high - ln low)`` on a log scale;
 values outside the range are clamped to it).
 """
@@ -14,7 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-__all__ = ["Param", "parse_params", "nominal_value", "apply_params"]
+__all__ = ["Param", "parse_params", "split_params", "nominal_value", "apply_params"]
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,11 @@ def parse_params(spec: dict) -> list[Param]:
     if not out:
         raise ValueError("calibrate.params: no parameters to fit")
     return out
+
+
+def split_params(params: Sequence[Param]) -> tuple[list[Param], list[Param]]:
+    """``(robot, scene)``: the parameters shared by every log, and the ``arena.*`` ones fitted per log."""
+    return ([p for p in params if not p.path.startswith("arena.")], [p for p in params if p.path.startswith("arena.")])
 
 
 _DICT_DEFAULTS = {"sensor_gain": 1.0}  # a missing per-sensor entry means this (others: 0)

@@ -1,5 +1,6 @@
-"""The before/after overlay figure of a calibration: the traces and quantile functions of the signals of a
-``statistics`` objective (display only: nothing here enters the objective)."""
+"""The before/after overlay figure of a calibration: the traces and quantile functions of the light-bump signals,
+each simulation at the scene the calibration fitted to the log it is drawn with (display only: nothing here enters
+the objective, whichever it was)."""
 from __future__ import annotations
 
 import copy
@@ -7,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .objectives.statistics import Objective
+from .objectives.statistics import Objective, features, spin_period
+from .params import apply_params
 from .search import CalibrationResult, simulate
 
 __all__ = ["overlay_plot"]
@@ -29,26 +31,37 @@ def _aligned(real: np.ndarray, sim: np.ndarray, max_shift: int) -> np.ndarray:
     return sim[best_k:best_k + n]
 
 
-def overlay_plot(result: CalibrationResult, logs: list[dict], sim_node: dict, objective: Objective,
+def overlay_plot(result: CalibrationResult, logs: list[dict], sim_node: dict, objective,
                  path: Path, window_s: float = 25.0) -> Path:
     """Before/after overlay, one row per sensor: left, the first log's trace with the nominal and the calibrated
-    simulation (each shifted to its best phase match); right, the quantile functions of every log, nominal and
-    calibrated."""
+    simulation, each at its scene fitted to that log (shifted to its best phase match); right, the quantile functions
+    of every log, and of the calibrated simulation at each log's fitted scene (one more simulation per log).  The
+    signals and display settings are the ``statistics`` objective's (``objective`` itself when it is one)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    period = float(result.settings["spin_period_s"])
-    extra = 1.5 * period  # the simulations run longer, so that any phase shift has data
-    base = copy.deepcopy(sim_node)
-    base["gui"], base["seed"] = False, int(result.settings["sim_seed"])
-    base["duration_s"] = result.settings["duration_s"] + extra
-    cal = copy.deepcopy(result.node)
-    cal["gui"], cal["seed"], cal["duration_s"] = False, base["seed"], base["duration_s"]
-    sims = {"nominal sim": simulate(base), "calibrated sim": simulate(cal)}
-    dt = objective.grid_dt
+    objective = objective if isinstance(objective, Objective) else Objective()
     real = logs[0]["table"]
+    period = spin_period(features(real, objective)["rates"], sim_node)
+    extra = 1.5 * period  # the simulations run longer, so that any phase shift has data
+    duration = float(max(float(r["table"]["t"].iloc[-1]) for r in logs))
+    scene = result.scene_params
+
+    def session(node, log_name, which):
+        n = copy.deepcopy(node)
+        if scene:
+            fitted = (result.scene_initial if which == "nominal" else result.scene_final)[log_name]
+            n = apply_params(n, scene, [fitted[p.path] for p in scene])
+        n["gui"], n["seed"], n["duration_s"] = False, int(result.settings["sim_seed"]), float(duration + extra)
+        return simulate(n)
+
+    first = logs[0]["name"]
+    sims = {"nominal sim": session(sim_node, first, "nominal"), "calibrated sim": session(result.node, first, "cal")}
+    per_log = {r["name"]: (sims["calibrated sim"] if r["name"] == first else session(result.node, r["name"], "cal"))
+               for r in logs}
+    dt = objective.grid_dt
 
     def grid(table, t_end):
         t = np.asarray(table["t"], dtype=float)
@@ -78,10 +91,11 @@ def overlay_plot(result: CalibrationResult, logs: list[dict], sim_node: dict, ob
             x = np.asarray(r["table"][c], dtype=float)[t >= objective.start_s]
             ax.plot(u, np.quantile(x, u), color="k", lw=0.9, alpha=0.35 + 0.65 * (j == 0),
                     label="real logs" if j == 0 else None)
-        for k, v in sims.items():
-            t = np.asarray(v["t"], dtype=float)
-            x = np.asarray(v[c], dtype=float)[(t >= objective.start_s) & (t <= result.settings["duration_s"])]
-            ax.plot(u, np.quantile(x, u), color=colors[k], lw=1.0, label=k)
+            v = per_log[r["name"]]
+            ts = np.asarray(v["t"], dtype=float)
+            xs = np.asarray(v[c], dtype=float)[(ts >= objective.start_s) & (ts <= float(t[-1]))]
+            ax.plot(u, np.quantile(xs, u), color=colors["calibrated sim"], lw=0.9, alpha=0.35 + 0.65 * (j == 0),
+                    label="calibrated sim, each log's scene" if j == 0 else None)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8, loc="upper right", ncol=3)
     axes[0, 1].legend(fontsize=8, loc="upper left")
@@ -89,8 +103,8 @@ def overlay_plot(result: CalibrationResult, logs: list[dict], sim_node: dict, ob
     axes[0, 1].set_title("quantile function (sorted signal)", fontsize=10)
     axes[-1, 0].set_xlabel("t (s)")
     axes[-1, 1].set_xlabel("quantile level")
-    fig.suptitle(f"sim.calibrate: discrepancy {result.initial:.3f} (nominal) -> {result.final:.3f} (calibrated) on "
-                 f"{', '.join(n for n, _ in result.logs)}", fontsize=10)
+    fig.suptitle(f"sim.calibrate ({result.settings['objective']['name']}): {result.initial:.3f} (nominal) -> "
+                 f"{result.final:.3f} (calibrated) on {', '.join(n for n, _ in result.logs)}", fontsize=10)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -3,7 +3,13 @@
 ``mode`` (``transfer.calibration.mode``): ``none`` (the simulator as configured), ``loo`` (calibrated on the pool's
 logs but the scored one, which the calibration never opens) or ``all`` (on every log of the pool, the scored one
 included: optimistic).  Calibrations are cached by the content of the logs they used (``sim.calibrate.calibrated``),
-so the calibration of a pool is shared by every arm, seed and step size.
+so the calibration of a pool is shared by every arm, seed and step size.  The calibration fits the robot; each
+calibration log's scene is a nuisance parameter of that log, recorded in the node's ``domain.scene_fit`` and not
+applied, so the session variation (``transfer.session_variation``, e.g. the wall distance) still varies it.
+
+``objective`` (``transfer.calibration.objective``): what the calibration minimises, ``statistics`` (signal
+statistics) or ``prediction`` (the zero-shot NRMSE on the calibration logs of an adviser for the run's questions,
+features and advisers' learner: ``prediction``, filled by ``transfer.config.adviser_plan``).
 
 **Nested leave-one-out** (``nested=True``, with ``mode=loo``).  Choosing the step size for scored log A from runs
 scored on B and C is leave-one-out only if those runs never saw A either; but under ``loo`` the simulator of a run on
@@ -21,15 +27,18 @@ from typing import List, Optional, Sequence
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CalibrationPlan", "CalibrationRecord", "calibrate_sim", "calibration_variants", "MODES"]
+__all__ = ["CalibrationPlan", "CalibrationRecord", "calibrate_sim", "calibration_variants", "MODES", "OBJECTIVES"]
 
 MODES = ("none", "loo", "all")
+OBJECTIVES = ("statistics", "prediction")  # sim.calibrate.objectives
 
 
 @dataclass
 class CalibrationPlan:
     """``transfer.calibration`` resolved: the mode, the pool of real logs, the search's budget/seed/parallelism, the
-    pool's CSV mapping (None for self-describing formats), the cache folder, and whether to run nested selection runs."""
+    pool's CSV mapping (None for self-describing formats), the cache folder, whether to run nested selection runs, and
+    the objective (with the ``prediction`` objective's inputs: ``questions``, ``features``, ``learner``,
+    ``feature_defaults``, ``eps_tail`` as plain values)."""
 
     mode: str = "none"
     logs: List[Path] = field(default_factory=list)
@@ -40,10 +49,22 @@ class CalibrationPlan:
     mapping: Optional[dict] = None
     cache_dir: Path = Path("runs/cache/calibrations")
     nested: bool = False
+    objective: str = "statistics"
+    prediction: Optional[dict] = None
+
+    def label(self) -> str:
+        """What the calibration adds to the simulator domain's name: ``calibrated-<mode>`` (``-prediction`` for that
+        objective), so the report keeps the objectives apart."""
+        return f"calibrated-{self.mode}" + ("-prediction" if self.objective == "prediction" else "")
 
     def check(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"transfer.calibration.mode: '{self.mode}' (expected none, loo or all)")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"transfer.calibration.objective: '{self.objective}' (expected statistics or prediction)")
+        if self.mode != "none" and self.objective == "prediction" and not (self.prediction or {}).get("questions"):
+            raise ValueError("transfer.calibration.objective=prediction: no questions for the adviser it trains "
+                             "(transfer.questions)")
         if self.mode != "none" and not self.logs:
             raise ValueError("transfer.calibration.logs: no logs to calibrate on (give the pool of real logs)")
         if self.nested and self.mode != "loo":
@@ -53,15 +74,17 @@ class CalibrationPlan:
 
 @dataclass
 class CalibrationRecord:
-    """What a run's simulator calibration was: the mode, the logs it read (basenames, sorted), the cache key."""
+    """What a run's simulator calibration was: the mode, the logs it read (basenames, sorted), the cache key, the
+    objective."""
 
     mode: str = "none"
     logs_read: List[str] = field(default_factory=list)
     key: str = ""
+    objective: str = ""
 
     def tags(self) -> dict:
         return {"calibration_mode": self.mode, "calibration_logs": ",".join(self.logs_read),
-                "calibration_key": self.key}
+                "calibration_key": self.key, "calibration_objective": self.objective}
 
 
 def _same(a: Path, b: Path) -> bool:
@@ -100,10 +123,12 @@ def calibrate_sim(node: dict, plan: CalibrationPlan, exclude: Sequence[Path] = (
     if not rest:
         raise ValueError(f"transfer.calibration.logs: no logs left to calibrate on once "
                          f"{[Path(x).name for x in exclude]} are left out (the pool has {len(plan.logs)})")
+    inputs = (plan.prediction or {}) if plan.objective == "prediction" else {}
+    objective = cal.objective_node(plan.objective, **inputs)
     out, key, cached = cal.calibrated(node, rest, mapping=plan.mapping, budget=int(plan.budget), seed=int(plan.seed),
                                       cache_dir=Path(plan.cache_dir), n_jobs=int(plan.n_jobs), max_s=plan.max_s,
-                                      tracker=tracker, tags=tags)
-    out["domain"]["name"] = f"{node['domain'].get('name', '')}-calibrated-{plan.mode}"
-    log.info("sim calibrated (%s on %s, key %s, %s)", plan.mode, [p.name for p in rest], key,
-             "cached" if cached else "computed")
-    return out, CalibrationRecord(plan.mode, sorted(p.name for p in rest), key)
+                                      tracker=tracker, tags=tags, objective=objective)
+    out["domain"]["name"] = f"{node['domain'].get('name', '')}-{plan.label()}"
+    log.info("sim calibrated (%s on %s, objective %s, key %s, %s)", plan.mode, [p.name for p in rest], plan.objective,
+             key, "cached" if cached else "computed")
+    return out, CalibrationRecord(plan.mode, sorted(p.name for p in rest), key, plan.objective)

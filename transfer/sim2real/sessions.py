@@ -11,20 +11,42 @@ from ..simcache import sim_key, simulate_cached
 from ..tracking import flatten
 from .inputs import AdviserPlan, Variation
 
-__all__ = ["vary_session", "session_seed", "simulate_sessions"]
+__all__ = ["check_variation", "vary_session", "session_seed", "simulate_sessions"]
+
+
+def _spec(v: Variation | dict) -> tuple[str, float, float]:
+    return (str(v["path"]), float(v["low"]), float(v["high"])) if isinstance(v, dict) else \
+        (str(v.path), float(v.low), float(v.high))
+
+
+def check_variation(node: dict, variation: Sequence[Variation | dict]) -> None:
+    """Refuse a variation setting that the sim node's domain fixes by its ``scene`` (``domain.scene``, which the arena
+    applies when it is laid out, after the variation is drawn: it would silently win).  A domain's scene and the
+    session variation compose only when they name different settings; naming one in both is an error, naming both."""
+    domain = node.get("domain") or {}
+    scene = domain.get("scene") or {}
+    for v in variation or ():
+        path = _spec(v)[0]
+        if path.startswith("arena.") and path[len("arena."):] in scene:
+            key = path[len("arena."):]
+            raise ValueError(
+                f"transfer.session_variation varies {path}, which the domain '{domain.get('name', '?')}' fixes by its "
+                f"scene ({key} = {scene[key]}): remove one of them (drop {path} from transfer.session_variation, or "
+                f"use a domain without `scene: {{{key}: ...}}`, e.g. a robot domain written by sim.calibrate)")
 
 
 def vary_session(node: dict, variation: Sequence[Variation | dict], seed: int) -> dict:
     """The sim config of one session with every variation setting (a dotted path into the sim node, e.g.
     ``arena.robot_start.yaw_deg`` or ``arena.walls.0.distance``) drawn uniformly from [low, high] by ``seed``: what the
-    seed varies in the advisers' experience (start heading, wall distance ...)."""
+    seed varies in the advisers' experience (start heading, wall distance ...).  A setting the domain's ``scene``
+    fixes is refused (:func:`check_variation`)."""
     if not variation:
         return node
+    check_variation(node, variation)
     node = copy.deepcopy(node)
     rng = np.random.default_rng([int(seed), 0x5E55])
     for v in variation:
-        path, lo, hi = (str(v["path"]), float(v["low"]), float(v["high"])) if isinstance(v, dict) else \
-            (str(v.path), float(v.low), float(v.high))
+        path, lo, hi = _spec(v)
         obj, parts = node, path.split(".")
         try:
             for part in parts[:-1]:

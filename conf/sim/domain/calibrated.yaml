@@ -36,7 +36,11 @@
 #   domain.light_bump.bearing_offset_deg.right: 0 -> -2.51982 [-8, 8]
 #   domain.light_bump.noise_std: 0 -> 5.9432 [0, 30]
 #   domain.light_bump.noise_rel: 0 -> 0.00425878 [0, 0.3]
-# Scene settings (arena.*) are in `scene:` below: sim.arena.layout applies them to the arena the domain is used with.
+# Edited by hand (h/calib2) into a robot domain: the `scene: {}` this calibration
+# wrote (one wall fitted jointly to both logs, CAL_VERSION 1) is removed, so that the wall is the arena's or the session
+# variation's (lightbump_transfer varies it; a domain's scene and the variation may not name one setting).  The robot
+# parameters below are unchanged.  conf/sim/domain/calibrated_robot.yaml is the newer calibration (robot jointly,
+# the wall per log).
 name: calibrated
 reflectance: {beige_tile: 0.8, black_tile: 0.14, black_tape: 0.05, blue_tape: 0.45, white_wall: 0.85, cardboard: 0.6, white_plastic: 0.8,
   dark_plastic: 0.25}
@@ -87,4 +91,4 @@ stream: {jitter_std_s: 0.0, drop_prob: 0.0}
 layout_seed: null
 strip_jitter: {xy_std: 0.0, angle_std_deg: 0.0}
 randomize: {}
-scene: {walls.0.distance: 0.20669836186472224}
+scene: {}

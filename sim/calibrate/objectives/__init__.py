@@ -16,7 +16,12 @@ fields are ``calibrate.objective``; they are hashed into :func:`sim.calibrate.ca
 Objectives:
 
 * :mod:`.statistics` (``statistics``) -- distribution, correlation and encoder-rate statistics of the light-bump
-  spin, invariant to the unknown start phase.
+  spin, invariant to the unknown start phase;
+* :mod:`.prediction` (``prediction``) -- the zero-shot NRMSE on each real log of an adviser trained on the
+  simulated session (the experiment's questions, features and advisers' learner).
+
+The scene of each log is not the objective's business: the search simulates each candidate at the scenes it
+profiles (:mod:`sim.calibrate.scene`) and asks the objective to score each simulation against every log.
 """
 from __future__ import annotations
 
@@ -49,9 +54,10 @@ class CalibrationObjective(Protocol):
     def score(self, table, target: Target) -> list[dict]: ...
 
 
-from .statistics import Objective as _Statistics  # noqa: E402  (it imports Target from here)
+from .prediction import Prediction as _Prediction  # noqa: E402  (they import Target from here)
+from .statistics import Objective as _Statistics  # noqa: E402
 
-OBJECTIVES: dict[str, type] = {_Statistics.name: _Statistics}
+OBJECTIVES: dict[str, type] = {_Statistics.name: _Statistics, _Prediction.name: _Prediction}
 DEFAULT = _Statistics.name
 
 

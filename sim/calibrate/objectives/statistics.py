@@ -25,6 +25,7 @@ logs, as the adviser is trained in one simulator.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -57,6 +58,10 @@ class Objective:
     @classmethod
     def from_node(cls, node: dict | None) -> "Objective":
         node = dict(node or {})
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(node) - known)
+        if unknown:
+            raise ValueError(f"calibrate.objective (statistics): unknown key(s) {unknown} (known: {sorted(known)})")
         obj = cls(**{k: v for k, v in node.items() if k != "weights"})
         if "weights" in node:
             w = dict(obj.weights)
