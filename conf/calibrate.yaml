@@ -42,7 +42,8 @@ hydra:
         objective=prediction       what is minimised (short for calibrate/objective=prediction): statistics (the
                                    default: signal statistics) or prediction (the zero-shot NRMSE on the logs of an
                                    adviser for the experiment's questions trained in the simulation;
-                                   calibrate.objective.session_s=45 simulated seconds per adviser)
+                                   calibrate.objective.session_s: simulated seconds per adviser, default the
+                                   experiment's transfer.sim_duration_s)
         budget=49                  robot candidates in all (the nominal one included)
         seed=0                     CMA-ES seed: the same seed gives the same result, for any n_jobs
         out=conf/sim/domain/calibrated_robot.yaml   the domain file written (name = file stem)

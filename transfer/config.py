@@ -233,13 +233,14 @@ def adviser_plan(cfg, arm=None):
                                   mapping=mapping if mapping and "options" in mapping else None,
                                   cache_dir=Path(cfg.paths.cache) / "calibrations", nested=bool(C.nested),
                                   objective=str(C.objective),
-                                  # what the prediction objective's adviser learns: this experiment's questions, features
-                                  # and the advisers' learner, scored with the evaluation's mask
+                                  # what the prediction objective's adviser learns: this experiment's questions,
+                                  # features and the advisers' learner, scored with the evaluation's mask
                                   prediction={"questions": OmegaConf.to_container(T.questions, resolve=True),
                                               "features": OmegaConf.to_container(T.features, resolve=True),
                                               "learner": OmegaConf.to_container(A.learner, resolve=True),
                                               "feature_defaults": OmegaConf.to_container(cfg.features, resolve=True),
-                                              "eps_tail": float(cfg.evaluation.eps_tail)})
+                                              "eps_tail": float(cfg.evaluation.eps_tail),
+                                              "session_s": float(T.sim_duration_s)})
     if n and not A.uri:
         calibration.check()
     if domain_name and calibration.mode != "none":

@@ -12,10 +12,12 @@ defaults:
   - _self_
 
 params:
-  # scene, per log: the wall's distance from the robot's centre (nominal 0.19 m; R6_wall_2 was farther).  The wall's
-  # angle is not fitted for a single wall: the robot spins in place, so the angle only sets the phase, which neither
-  # objective depends on (for the corner arena fit `arena.walls.1.bearing_deg`, the angle between the walls).
-  arena.walls.0.distance: [0.15, 0.35]
+  # scene, per log: the wall's distance from the robot's centre to its face (nominal 0.19 m; R6_wall_2 was farther),
+  # from just outside the robot's radius (0.174 m: a nearer wall would overlap the body, and the physics pushes the
+  # robot off it) to where the light bumps hardly see it.  The wall's angle is not fitted for a single wall: the robot
+  # spins in place, so the angle only sets the phase, which neither objective depends on (for the corner arena fit
+  # `arena.walls.1.bearing_deg`, the angle between the walls).
+  arena.walls.0.distance: [0.175, 0.375]
   # wheel speeds: actual / commanded (the real Roombas spun at +53..64 / -58..71 mm/s when told +-50)
   domain.wheels.speed_gain_left: [0.8, 1.6]
   domain.wheels.speed_gain_right: [0.8, 1.6]
@@ -50,7 +52,7 @@ params:
   domain.light_bump.noise_rel: [0.0, 0.3]
 
 scene_search:           # each log's scene, per robot candidate (sim/calibrate/scene.py)
-  grid: 5               # points per scene parameter over its range (0.15, 0.20, ..., 0.35 m)
+  grid: 5               # points per scene parameter over its range (0.175, 0.225, ..., 0.375 m)
   refine: 2             # levels of refinement around each log's best point: resolution (range / (grid - 1)) / 2^refine
 
 popsize: null           # CMA-ES population; null: 4 + 3 ln(d) (13 for the 26 robot parameters above)

@@ -15,7 +15,7 @@ from pathlib import Path
 from . import objectives
 from .cache import read_logs
 from .domain_file import write_domain
-from .params import parse_params, split_params
+from .params import parse_params
 from .plot import overlay_plot
 from .scene import SceneSearch
 from .search import CalibrationResult, calibrate, evaluate_on
@@ -35,7 +35,8 @@ def _real_paths(value) -> list[Path]:
 def experiment_inputs(cfg) -> dict:
     """What the ``prediction`` objective takes from the composed experiment, as the transfer app sees it (typed and
     defaulted by ``transfer.config.Config``): the questions, the real GVFs' features (also the advisers'), the
-    advisers' learner, the feature defaults and the evaluation's ``eps_tail``."""
+    advisers' learner, the feature defaults, the evaluation's ``eps_tail`` and the advisers' session length
+    (``transfer.sim_duration_s``)."""
     from omegaconf import OmegaConf
 
     from transfer.config import Config
@@ -51,7 +52,7 @@ def experiment_inputs(cfg) -> dict:
             "features": OmegaConf.to_container(t.transfer.features, resolve=True),
             "learner": OmegaConf.to_container(t.adviser.learner, resolve=True),
             "feature_defaults": OmegaConf.to_container(t.features, resolve=True),
-            "eps_tail": float(t.evaluation.eps_tail)}
+            "eps_tail": float(t.evaluation.eps_tail), "session_s": float(t.transfer.sim_duration_s)}
 
 
 def objective_of(cfg):

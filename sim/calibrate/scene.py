@@ -17,7 +17,8 @@ the unit box as :class:`sim.calibrate.params.Param` does).  The minimum is searc
    the same share these simulations, and a point already simulated is never simulated again.
 
 Each log then takes its best simulated point.  The resolution is ``h / 2^refine`` (with the default 5 points and 2
-levels over a 0.20 m range: 1.25 cm, so the chosen wall is within 0.63 cm of the best on the final lattice).
+levels over the 0.20 m of ``conf/calibrate/lightbump.yaml``: 1.25 cm, so the chosen wall is within 0.63 cm of the
+best on the final lattice).
 Simulations per candidate: ``grid^d + 2 d refine m`` at most, ``m`` the number of distinct best points (1 when every
 log agrees).  With no scene parameter a candidate is one simulation at the node's own scene.
 """

@@ -9,8 +9,8 @@ calibration never saw (leave-one-log-out)?
 * ``proxy``: ``--candidates`` random robot candidates, drawn as the search's first generation draws them (the unit
   box's nominal point plus ``sigma0`` times a standard normal, clipped), each scored on every log with its scene
   profiled out (:mod:`sim.calibrate.scene`) by the full ``prediction`` objective (the adviser learns
-  ``--full-s`` simulated seconds: the experiment's ``transfer.sim_duration_s``), by the proxy (``--proxy-s``
-  seconds) and by the ``statistics`` objective; the Spearman rank correlations between them.
+  ``--full-s`` simulated seconds: the experiment's ``transfer.sim_duration_s``), by proxies (``--proxy-s``
+  seconds each) and by the ``statistics`` objective; the Spearman rank correlations with the full one.
 * ``loo``: for each log ``k``, the robot calibrated (:func:`sim.calibrate.calibrated`, cached) on the other logs;
   then on log ``k`` the zero-shot NRMSE of the full objective's adviser (the experiment's) trained in that robot at
   every wall of ``--walls`` (the best of them: what a bank of advisers that finds the scene reaches, its ceiling)
@@ -113,7 +113,7 @@ class _Store:
         os.replace(tmp, self.path)
 
 
-def proxy_study(paths: list[Path], n: int, out: Path, proxy_s: float, full_s: float | None = None, seed: int = 0,
+def proxy_study(paths: list[Path], n: int, out: Path, proxy_s: list[float], full_s: float | None = None, seed: int = 0,
                 n_jobs: int = 2, overrides: list[str] = ()) -> dict:
     """The ``proxy`` measurement (module docstring)."""
     from joblib import Parallel, delayed
@@ -130,12 +130,13 @@ def proxy_study(paths: list[Path], n: int, out: Path, proxy_s: float, full_s: fl
     base = _base(st["sim"], st["full_s"], seed)  # (each objective sets its own duration)
     cands = random_candidates(base, robot, n, seed, st["sigma0"])
     store = _Store(out)
-    store.data.setdefault("settings", {"logs": [r["name"] for r in logs], "n": n, "seed": seed, "proxy_s": proxy_s,
+    store.data.setdefault("settings", {"logs": [r["name"] for r in logs], "n": n, "seed": seed,
                                        "full_s": full_s, "sigma0": st["sigma0"],
                                        "scene_search": dataclasses.asdict(st["search"])})
-    objs = {"full": objectives.from_node(objective_node("prediction", **st["inputs"], session_s=full_s)),
-            "proxy": objectives.from_node(objective_node("prediction", **st["inputs"], session_s=proxy_s)),
-            "statistics": objectives.from_node(objective_node("statistics"))}
+    objs = {"full": objectives.from_node(objective_node("prediction", **{**st["inputs"], "session_s": full_s}))}
+    objs.update({f"proxy_{s:g}": objectives.from_node(objective_node("prediction", **{**st["inputs"], "session_s": s}))
+                 for s in proxy_s})
+    objs["statistics"] = objectives.from_node(objective_node("statistics"))
     with Parallel(n_jobs=n_jobs, backend="loky") as par:
         for name, obj in objs.items():
             if len(store.data.get(name, {}).get("f", [])) == n:
@@ -150,9 +151,10 @@ def proxy_study(paths: list[Path], n: int, out: Path, proxy_s: float, full_s: fl
                                 "seconds": time.perf_counter() - t0}
             store.save()
     d = store.data
-    d["spearman"] = {"proxy_vs_full": spearman(d["proxy"]["f"], d["full"]["f"]),
-                     "statistics_vs_full": spearman(d["statistics"]["f"], d["full"]["f"]),
-                     "statistics_vs_proxy": spearman(d["statistics"]["f"], d["proxy"]["f"])}
+    d["spearman"] = {f"{k}_vs_full": spearman(d[k]["f"], d["full"]["f"]) for k in objs if k != "full"}
+    d["spearman_per_log"] = {f"{k}_vs_full": [spearman(a, b) for a, b in zip(np.asarray(d[k]["per_log"]).T,
+                                                                           np.asarray(d["full"]["per_log"]).T)]
+                             for k in objs if k != "full"}
     store.save()
     return d
 
@@ -171,9 +173,9 @@ def loo_study(paths: list[Path], budget: int, out: Path, popsize: int | None = N
         raise ValueError(f"sim.calibrate.study loo: needs exactly one scene parameter (the wall), got "
                          f"{[p.path for p in scene]}")
     key = scene[0].path[len("arena."):]
-    walls = [round(float(w), 4) for w in (walls if walls is not None else np.arange(0.15, 0.3501, 0.01))]
+    walls = [round(float(w), 4) for w in (walls if walls is not None else np.arange(0.18, 0.3601, 0.01))]
     full_s = float(full_s or st["full_s"])
-    full = objectives.from_node(objective_node("prediction", **st["inputs"], session_s=full_s))
+    full = objectives.from_node(objective_node("prediction", **{**st["inputs"], "session_s": full_s}))
     obj = st["objective"]  # the calibration's (objective=prediction in the overrides for that one)
     objective = obj.name
     logs = read_logs(paths, mapping=st["mapping"])
@@ -248,11 +250,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--budget", type=int, default=49, help="loo: robot candidates per calibration")
     ap.add_argument("--popsize", type=int, default=None)
     ap.add_argument("--candidates", type=int, default=32, help="proxy: random robot candidates")
-    ap.add_argument("--proxy-s", type=float, default=45.0, help="proxy: the proxy's simulated seconds")
+    ap.add_argument("--proxy-s", default="45", help="proxy: the proxies' simulated seconds (comma-separated)")
     ap.add_argument("--full-s", type=float, default=None, help="the full objective's simulated seconds (default: "
                     "the experiment's transfer.sim_duration_s)")
     ap.add_argument("--walls", default=None, help="loo: comma-separated walls of the zero-shot grid (default "
-                    "0.15, 0.16, ..., 0.35)")
+                    "0.18, 0.19, ..., 0.36: from just outside the robot's 0.174 m radius)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--n-jobs", type=int, default=2)
     ap.add_argument("--cache-dir", type=Path, default=Path("runs/cache/calibrations"))
@@ -262,13 +264,17 @@ def main(argv: list[str] | None = None) -> None:
     paths = [Path(p) for p in a.logs.split(",") if p]
     t0 = time.perf_counter()
     if a.what == "proxy":
-        d = proxy_study(paths, a.candidates, a.out, a.proxy_s, a.full_s, a.seed, a.n_jobs, a.overrides)
+        d = proxy_study(paths, a.candidates, a.out, [float(x) for x in a.proxy_s.split(",")], a.full_s, a.seed,
+                        a.n_jobs, a.overrides)
         print(f"{a.candidates} random robot candidates on {len(paths)} logs, each log's scene profiled out; "
-              f"Spearman rank correlation of the candidates' objectives:")
+              f"Spearman rank correlation with the full objective ({d['settings']['full_s']:g} s sessions) of the "
+              f"candidates' mean over the logs [per log]:")
         for k, v in d["spearman"].items():
-            print(f"  {k:22s} {v:+.3f}")
-        for k in ("full", "proxy", "statistics"):
-            print(f"  {k:10s}: {d[k]['sims']} simulations, {d[k]['seconds']:.0f} s")
+            per = ", ".join(f"{x:+.2f}" for x in d["spearman_per_log"][k])
+            print(f"  {k:24s} {v:+.3f}   [{per}]")
+        for k in d:
+            if isinstance(d[k], dict) and "sims" in d[k]:
+                print(f"  {k:12s}: {d[k]['sims']} simulations in {d[k]['seconds']:.0f} s")
     else:
         walls = [float(w) for w in a.walls.split(",")] if a.walls else None
         d = loo_study(paths, a.budget, a.out, a.popsize, a.seed, a.n_jobs, walls=walls,

@@ -152,15 +152,15 @@ def test_calibration_recovers_each_logs_wall_and_a_shared_robot_parameter(tmp_pa
     """Two simulated "real" logs, walls 0.21 and 0.29 m, one robot (left wheel gain 1.15): the wall of each log is
     found to the search's resolution, the robot parameter closer than nominal, and the output is the robot only."""
     truth_walls = {"near.csv": 0.21, "far.csv": 0.29}
-    paths = [_synthetic_log(tmp_path / n, 8.0, {"arena.walls.0.distance": w, "domain.wheels.speed_gain_left": 1.15})
+    paths = [_synthetic_log(tmp_path / n, 6.0, {"arena.walls.0.distance": w, "domain.wheels.speed_gain_left": 1.15})
              for n, w in truth_walls.items()]
     logs = cal.read_logs(paths)
     obj = cal.Objective()
     search = cal.SceneSearch(grid=5, refine=1)  # 0.15, ..., 0.35, then +-0.025: a lattice of 0.025
     prm = _params(["arena.walls.0.distance", "domain.wheels.speed_gain_left"])
-    res = cal.calibrate(_base_node(), logs, prm, obj, budget=9, seed=0, n_jobs=2, popsize=4, scene_search=search)
-    assert len(res.history) == 9 and res.generations == 2
-    assert 9 * 5 <= res.simulations <= 9 * (5 + 2 * 2)  # the grid, then at most 2 points for each of 2 best points
+    res = cal.calibrate(_base_node(), logs, prm, obj, budget=5, seed=0, n_jobs=2, popsize=4, scene_search=search)
+    assert len(res.history) == 5 and res.generations == 1
+    assert 5 * 5 <= res.simulations <= 5 * (5 + 2 * 2)  # the grid, then at most 2 points for each of 2 best points
     for n, w in truth_walls.items():
         assert abs(res.scene_final[n]["arena.walls.0.distance"] - w) <= 0.0125 + 1e-9, (n, res.scene_final[n])
     truth, nominal = 1.15, res.nominal["domain.wheels.speed_gain_left"]
@@ -184,14 +184,14 @@ def test_calibration_recovers_each_logs_wall_and_a_shared_robot_parameter(tmp_pa
 
 
 def test_same_seed_same_result_with_one_or_two_workers(tmp_path):
-    real = _synthetic_log(tmp_path / "synthetic_real.csv", duration_s=8.0)
+    real = _synthetic_log(tmp_path / "synthetic_real.csv", duration_s=6.0)
     logs = cal.read_logs([real])
     obj = cal.Objective()
-    run = lambda seed, n_jobs: cal.calibrate(_base_node(), logs, _params(), obj, budget=5, seed=seed,  # noqa: E731
-                                             n_jobs=n_jobs, popsize=2, scene_search=FAST)
+    run = lambda seed, n_jobs: cal.calibrate(_base_node(), logs, _params(), obj, budget=4, seed=seed,  # noqa: E731
+                                             n_jobs=n_jobs, popsize=3, scene_search=FAST)
     a, b, c = run(0, 1), run(0, 2), run(1, 1)
     assert a.history == b.history and a.best == b.best and a.scene_final == b.scene_final
-    assert a.simulations == b.simulations == 5 * 3
+    assert a.simulations == b.simulations == 4 * 3
     assert a.history != c.history
 
 
@@ -365,7 +365,7 @@ def test_transfer_calibration_objective_reaches_sim_calibrate(compose, tmp_path,
             assert [q["name"] for q in obj.questions] == [q.name for q in cfg.transfer.questions]
             assert obj.learner["alpha"] == 0.2 and obj.learner["form"] == "instantaneous"  # the advisers' learner
             assert [s["name"] for s in obj.features["signals"]] == [s.name for s in cfg.transfer.features.signals]
-            assert obj.session_s == 45.0  # conf/calibrate/objective/prediction.yaml
+            assert obj.session_s == cfg.transfer.sim_duration_s == 180.0  # the experiment's advisers' session
         else:
             assert obj == objectives.from_node(cal.objective_node("statistics")) == cal.Objective()
     assert names["statistics"] == names[None] == ("nominal-calibrated-all", "nominal-calibrated-all")

@@ -151,7 +151,7 @@ def test_prediction_is_the_experiments_zero_shot_nrmse(transfer_cfg, tmp_path):
     cfg = transfer_cfg
     plan = adviser_plan(cfg)
     inputs = transfer_inputs(cfg)
-    obj = objectives.from_node(cal.objective_node("prediction", **plan.calibration.prediction, session_s=6.0))
+    obj = objectives.from_node(cal.objective_node("prediction", **{**plan.calibration.prediction, "session_s": 6.0}))
     sim = record(_node(6.0, seed=3, wall=0.22))
     reals = [{"name": f"r{k}", "table": record(_node(5.0, seed=10 + k, wall=w))} for k, w in enumerate((0.2, 0.3))]
     target = obj.prepare(reals, _node(None))
@@ -171,3 +171,28 @@ def test_prediction_is_the_experiments_zero_shot_nrmse(transfer_cfg, tmp_path):
         assert d["total"] == pytest.approx(np.mean(ref), rel=1e-9)
         assert d["nrmse_8"] == pytest.approx(np.mean(ref[0::2]), rel=1e-9)
     assert scores[0]["total"] != scores[1]["total"]
+
+
+def test_the_prediction_objective_ranks_robot_candidates_by_their_distance_to_the_truth(transfer_cfg):
+    """A known case: the "real" log (20 s, more than a turn) is the simulator with light-bump gain 8000; robot
+    candidates ever further from it (log scale) score ever worse (Spearman 1 with the distance), each with its scene
+    profiled out.  One question (the front-left light bump, 8 steps) keeps it fast."""
+    from sim.calibrate.search import _evaluate
+    from sim.calibrate.study import spearman
+    from transfer.config import adviser_plan
+
+    sig = "light_bump_front_left_signal"
+    inputs = dict(adviser_plan(transfer_cfg).calibration.prediction, session_s=40.0,
+                  questions=[{"name": "fl", "target": sig, "timescales": [8], "scale": 4095}],
+                  features={"signals": [{"name": sig}], "tilings": 4, "tiles": 8, "history": 0})
+    gain = cal.Param("domain.light_bump.gain", 1500.0, 12000.0, log=True)
+    wall = cal.Param("arena.walls.0.distance", 0.18, 0.26)
+    real = cal.apply_params(_node(20.0, seed=4, wall=0.22), [gain], [8000.0])
+    logs = [{"name": "real", "table": record(real)}]
+    obj = objectives.from_node(cal.objective_node("prediction", **inputs))
+    base = _node(obj.session_s, seed=0)
+    target = obj.prepare(logs, base)
+    scores = [_evaluate(base, [gain], np.array([gain.to_unit(g)]), [wall], cal.SceneSearch(grid=3, refine=0), target,
+                        obj) for g in (8000.0, 5000.0, 3000.0, 1800.0)]
+    assert spearman([r["f"] for r in scores], [0, 1, 2, 3]) == pytest.approx(1.0), [r["f"] for r in scores]
+    assert all(r["sims"] == 3 for r in scores)

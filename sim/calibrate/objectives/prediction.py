@@ -20,11 +20,12 @@ same with the real return of a policy), a simulated session is scored by the adv
    each timescale).
 
 What the real logs give (the learning tables, their active features, ideals and masks) is computed once, in
-``prepare``.  ``session_s``: the simulated seconds the adviser learns from; the experiment's advisers learn
-``transfer.sim_duration_s`` (180 s for ``lightbump_transfer``), a shorter session is the cheaper proxy the
-calibration uses by default (``conf/calibrate/objective/prediction.yaml``; the README shows how closely it ranks
-robot candidates like the full session).  The session starts at the arena's robot start (the spin's phase is not
-what an adviser of a spinning robot depends on).
+``prepare``.  ``session_s``: the simulated seconds the adviser learns from, by default the experiment's
+``transfer.sim_duration_s`` (180 s for ``lightbump_transfer``), so the score is the zero-shot NRMSE of the adviser the
+experiment trains.  A shorter session would be a cheaper proxy, but on the five real logs it ranks random robot
+candidates differently (Spearman 0.60 for 45 s, 0.79 for 90 s against 180 s; ``python -m sim.calibrate.study
+proxy``), so it is not the default.  The session starts at the arena's robot start without the experiment's
+per-seed variation (the start heading only sets the spin's phase; the wall is the scene being profiled).
 """
 from __future__ import annotations
 
@@ -51,7 +52,7 @@ class Prediction:
     features: dict = field(default_factory=dict)  # transfer.features (a FeaturesDef)
     learner: dict = field(default_factory=dict)  # adviser.learner (a LearnerDef)
     feature_defaults: dict = field(default_factory=dict)  # features.* (tilings, tiles, pair_tiles, history)
-    session_s: float = 45.0  # simulated seconds the adviser learns from
+    session_s: float = 180.0  # simulated seconds the adviser learns from (transfer.sim_duration_s)
     eps_tail: float = 0.01  # evaluation.eps_tail: steps whose truncated return misses more are masked
 
     @classmethod
