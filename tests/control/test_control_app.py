@@ -30,7 +30,8 @@ def episodes(tmp_path_factory, handmade_adviser):
         base = compose(config_name="config", overrides=OVERRIDES + root + ["adviser=frozen"])
     folder = handmade_adviser(base, tmp / "adviser")
     out = {}
-    for name, extra in {"reflex": ["adviser=frozen", f"adviser.uri={folder}", "reflex=bump", "reflex.source=adviser"],
+    for name, extra in {"reflex": ["adviser=frozen", f"adviser.uri={folder}", "reflex=bump", "reflex.source=adviser",
+                                   "reflex.threshold=0.5"],  # the hand-made fit of a 0/1 indicator: its own level,
                         "none": ["adviser=none", "reflex=none"]}.items():
         with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
             cfg = compose(config_name="config", overrides=OVERRIDES + root + extra)
