@@ -1,6 +1,7 @@
 """The comparison report on small MLflow stores made here, against hand computations written as plain loops."""
 import json
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -15,14 +16,15 @@ LOGS = ("L1", "L2", "L3")
 
 
 def _log_run(tr, arm, log, seed, alpha, auc, role="real", jump=None, curve=None, status_fail=False, sweep="s1",
-             learner="fixed"):
+             learner="fixed", extra=None):
     tags = {"stage": "real", "setting": "lb", "arm": arm, "seed": str(seed), "real_log": log, "log_role": role,
             "sweep": sweep, sweep_tag(sweep): "1",
             "config_hash": f"{arm}-{log}-{seed}-{alpha}-{role}-{learner}"}
     with tr.run(f"{arm}-{log}-{seed}-{alpha}", tags) as run:
         run.log_params({"learner.alpha": alpha, "learner.lam": 0.9, "learner.step_size": learner})
         run.log_metrics({"auc_nrmse/g1": auc * 0.9, "auc_nrmse/g2": auc * 1.1, "nrmse/g1": auc / 2, "nrmse/g2": auc / 2,
-                         "jumpstart_nrmse/g1": jump if jump is not None else 2 * auc, "real/dt_s": 0.5})
+                         "jumpstart_nrmse/g1": jump if jump is not None else 2 * auc, "real/dt_s": 0.5,
+                         **(extra or {})})
         if curve is not None:
             run.log_points(("curve/nrmse_mean", y, s) for s, y in enumerate(curve))
         if status_fail:
@@ -186,7 +188,107 @@ def test_report_separates_sim_domains_of_a_gap_sweep(new_store, tmp_path):
                     "sim_domain": "" if arm == "none" else dom, "config_hash": f"{arm}{dom}{log}"}
             with tr.run(f"{arm}-{dom}-{log}", tags) as run:
                 run.log_metrics({"auc_nrmse/g": auc * (1.1 if log == "y" else 1.0), "nrmse/g": auc})
+                if arm != "none":  # the adviser of each domain, as wrong as its ratio says
+                    run.log_metrics({"adviser/zero_shot_nrmse": 2 * auc + (0.1 if log == "y" else 0.0)})
     df, metrics, _ = report("gap", uri, tmp_path / "rep", log_to_mlflow=False)
     assert sorted(df.sim_domain) == ["", "nominal", "reality"]  # one baseline cell, one cell per domain
     assert metrics["transfer/auc_ratio/frozen/nominal"] == pytest.approx(0.9)
     assert metrics["transfer/auc_ratio/frozen/reality"] == pytest.approx(0.6)
+    # the zero-shot error per arm and sim domain, named as the ratio is: the mean over the logs x and y
+    assert metrics["transfer/zero_shot_nrmse/frozen/nominal"] == pytest.approx(np.mean([1.8, 1.9]))
+    assert metrics["transfer/zero_shot_nrmse/frozen/reality"] == pytest.approx(np.mean([1.2, 1.3]))
+    assert not any(k.startswith("transfer/zero_shot_nrmse/none") for k in metrics)  # no adviser: no number
+
+
+def _zero_shot(arm, alpha, log, seed):
+    """A zero-shot error that differs per seed, per log and (unlike the real one) per alpha: taking it from runs at
+    another alpha than the selected one, or averaging (log, seed) pairs, gives other numbers."""
+    return 0.5 + 0.1 * LOGS.index(log) + 0.01 * seed + 0.3 * ALPHAS.index(alpha) + (0.2 if arm == "bank" else 0.0)
+
+
+@pytest.fixture
+def adviser_store(new_store):
+    """none, frozen and bank x 3 alphas x 3 real logs x 2 seeds, with the advisers' diagnostics logged; frozen lacks
+    its TD error on one seed of L3, bank its settle time on every seed of L2."""
+    uri, tr = new_store()
+    rng = np.random.default_rng(1)
+    auc = {(arm, a, log): rng.uniform(0.3, 1.0) for arm in ("none", "frozen", "bank") for a in ALPHAS for log in LOGS}
+    logged = {}
+    for (arm, a, log), v in auc.items():
+        for seed in (0, 1):
+            extra = {}
+            if arm != "none":
+                extra = {"adviser/zero_shot_nrmse": _zero_shot(arm, a, log, seed),
+                         "adviser/td_error_5s": 0.1 * _zero_shot(arm, a, log, seed)}
+                if arm == "frozen" and log == "L3" and seed == 1:
+                    del extra["adviser/td_error_5s"]
+                if arm == "bank" and log != "L2":
+                    extra["bank/settle_s"] = 10.0 * (1 + LOGS.index(log)) + seed + a
+            logged[(arm, a, log, seed)] = extra
+            _log_run(tr, arm, log, seed, a, v, extra=extra)
+    return uri, auc, logged
+
+
+def test_zero_shot_diagnostics_per_cell_at_the_selected_values(adviser_store, tmp_path):
+    uri, auc, logged = adviser_store
+
+    def by_hand(arm, metric, logs=LOGS):
+        """The plain mean over logs of the seed mean at the LOO-selected alpha of each log."""
+        per_log = []
+        for log in logs:
+            a = _loo_by_hand(auc, arm, log)
+            per_log.append(np.mean([logged[(arm, a, log, seed)][metric] for seed in (0, 1)]))
+        return np.mean(per_log)
+
+    df, metrics, out = report("s1", uri, tmp_path / "reports")
+    frozen, bank = df[df.arm == "frozen"].iloc[0], df[df.arm == "bank"].iloc[0]
+    assert frozen.zero_shot_nrmse == pytest.approx(by_hand("frozen", "adviser/zero_shot_nrmse"))
+    assert bank.zero_shot_nrmse == pytest.approx(by_hand("bank", "adviser/zero_shot_nrmse"))
+    assert metrics["transfer/zero_shot_nrmse/frozen"] == pytest.approx(by_hand("frozen", "adviser/zero_shot_nrmse"))
+    # frozen's TD error is missing on a seed of L3: L3 has none (not the other seed's, not 0), the mean is over L1, L2
+    assert frozen.td_error_5s == pytest.approx(by_hand("frozen", "adviser/td_error_5s", ("L1", "L2")))
+    assert frozen.n_logs_td_error_5s == 2 and frozen.n_logs_zero_shot_nrmse == 3
+    assert bank.bank_settle_s == pytest.approx(by_hand("bank", "bank/settle_s", ("L1", "L3")))
+    assert metrics["transfer/bank_settle_s/bank"] == pytest.approx(bank.bank_settle_s)
+    assert "transfer/bank_settle_s/frozen" not in metrics and np.isnan(frozen.bank_settle_s)  # not a bank
+    assert not any(k.startswith("transfer/zero_shot_nrmse/none") for k in metrics)
+    # report.md: the headline's columns, with the logs they cover where fewer than the cell's
+    md = (out / "report.md").read_text()
+    head = next(line for line in md.splitlines() if line.startswith("| arm |"))
+    cols = [c.strip() for c in head.strip("|").split("|")]
+    assert {"zero-shot", "TD err 5 s", "settle s"} <= set(cols)
+    row = next(line for line in md.splitlines() if line.startswith("| frozen |"))
+    cell = dict(zip(cols, [c.strip() for c in row.strip("|").split("|")]))
+    assert cell["zero-shot"] == f"{by_hand('frozen', 'adviser/zero_shot_nrmse'):.3f}"
+    assert cell["TD err 5 s"] == f"{by_hand('frozen', 'adviser/td_error_5s', ('L1', 'L2')):.3f} (2 of 3 logs)"
+    assert cell["settle s"] == ""
+    assert "zero_shot_vs_ratio.png" in md
+    # zero_shot.csv: one row per (cell, log); the missing value is missing, and says on how many runs
+    import pandas as pd
+    zs = pd.read_csv(out / "zero_shot.csv")
+    assert len(zs) == 6 and set(zs.key) == {"frozen", "bank"}
+    l3 = zs[(zs.key == "frozen") & (zs.real_log == "L3")].iloc[0]
+    assert np.isnan(l3.td_error_5s) and l3.missing == "td_error_5s on 1 of 2 runs"
+    a = _loo_by_hand(auc, "frozen", "L3")
+    assert l3["learner.alpha"] == a and l3.zero_shot_nrmse == pytest.approx(
+        np.mean([_zero_shot("frozen", a, "L3", s) for s in (0, 1)]))
+    assert l3.auc_ratio_loo == pytest.approx(auc[("frozen", a, "L3")] / auc[("none", _loo_by_hand(auc, "none", "L3"),
+                                                                                "L3")])
+    # report.json
+    doc = json.loads((out / "report.json").read_text())
+    z = doc["cells"]["bank"]["zero_shot"]
+    assert z["n_logs"] == {"zero_shot_nrmse": 3, "td_error_5s": 3, "bank_settle_s": 2} and z["of_logs"] == 3
+    assert z["per_log"]["L2"]["bank_settle_s"] is None and "zero_shot" not in doc["cells"]["none"]
+    assert doc["diagnostics"]["td_error_5s"] == "adviser/td_error_5s"
+    from transfer.report import REPORT_JSON_KEYS
+    documented = set(re.findall(r'"([\w.]+)"', REPORT_JSON_KEYS))
+    assert {"zero_shot", "diagnostics"} <= documented and set(z) <= documented
+    assert set(doc["diagnostics"]) <= documented and set(z["per_log"]["L1"]) <= documented | {"learner.alpha"}
+    # the figure and the summary run
+    assert (out / "zero_shot_vs_ratio.png").stat().st_size > 1000
+    from mlflow.tracking import MlflowClient
+    c = MlflowClient(uri)
+    (rep,) = c.search_runs([c.get_experiment_by_name("lb/reports").experiment_id], "tags.stage = 'report'")
+    assert rep.data.metrics["transfer/zero_shot_nrmse/bank"] == pytest.approx(by_hand("bank",
+                                                                                      "adviser/zero_shot_nrmse"))
+    assert "report/zero_shot_vs_ratio.png" in {a.path for a in c.list_artifacts(rep.info.run_id, "report")}

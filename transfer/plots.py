@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_predictions", "plot_learning_curves", "plot_weights"]
+__all__ = ["plot_predictions", "plot_learning_curves", "plot_weights", "plot_zero_shot_vs_ratio"]
 
 
 def plot_predictions(path: Path, steps: np.ndarray, panels: Sequence[dict], title: str = "") -> Path:
@@ -76,5 +76,34 @@ def plot_weights(path: Path, t_s: np.ndarray, W: np.ndarray, labels: Sequence[st
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_zero_shot_vs_ratio(path: Path, points: Mapping[str, tuple], title: str = "") -> Path:
+    """The advisers' zero-shot NRMSE (x) against the transfer ratio AUC(arm) / AUC(none) (y), one point per (cell,
+    real log), one colour and marker per cell (``points[cell] = (zero_shot, ratio)``, arrays over its logs); lines at
+    1 on both axes (an adviser no better than predicting nothing, a ratio of no gain).  A (cell, log) with either
+    number missing is not drawn; the legend says how many of the cell's logs are."""
+    markers = "osD^vP*Xh<>"
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for i, (cell, (x, y)) in enumerate(sorted(points.items())):
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        ok = np.isfinite(x) & np.isfinite(y)
+        label = f"{cell} ({int(ok.sum())} log{'s' if ok.sum() != 1 else ''}"
+        label += f" of {len(x)})" if ok.sum() < len(x) else ")"
+        ax.scatter(x[ok], y[ok], marker=markers[i % len(markers)], s=48, color=f"C{i % 10}", label=label)
+    ax.axhline(1.0, color="k", ls="--", lw=1)
+    ax.axvline(1.0, color="k", ls=":", lw=1)
+    ax.set_xlabel("zero-shot NRMSE of the advice (before any learning, mean over GVFs)")
+    ax.set_ylabel("AUC(arm) / AUC(none), LOO-selected")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    if title:
+        ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -20,9 +20,13 @@ learning from scratch under the protocol of ``transfer.stats``:
 * counted runs from several code versions are said so (report.md, report.json and a warning on the console).
 
 Writes ``<out>/<name>/report.csv``, ``report.md``, ``report.json`` (keys below), ``per_log.csv``,
-``learning_curves.png``, ``sensitivity.png`` (AUC against alpha, one line per arm, a band over logs) and
-``auc_ratios.png``; logs them, with the metrics ``transfer/auc_ratio_<rule>/<arm>`` (+ ``_ci_low``/``_ci_high``),
-``transfer/auc_ratio/<arm>`` (= LOO) and ``transfer/<metric>/<arm>``, to the target's report run (tagged
+``learning_curves.png``, ``sensitivity.png`` (AUC against alpha, one line per arm, a band over logs),
+``auc_ratios.png`` and, for arms with advisers, ``zero_shot.csv`` (the advisers' diagnostics before any learning per
+cell and log: ``adviser/zero_shot_nrmse``, ``adviser/td_error_5s``, ``bank/settle_s``, from the runs scored at the
+LOO-selected values) and ``zero_shot_vs_ratio.png`` (zero-shot NRMSE against the log's AUC ratio); logs them, with the
+metrics ``transfer/auc_ratio_<rule>/<arm>`` (+ ``_ci_low``/``_ci_high``), ``transfer/auc_ratio/<arm>`` (= LOO),
+``transfer/<metric>/<arm>`` and ``transfer/{zero_shot_nrmse,td_error_5s,bank_settle_s}/<arm>`` (their means over
+logs), to the target's report run (tagged
 ``stage=report``, ``report_for=<name>``) in the experiment ``<experiment>/reports``: made by the first report, updated
 by the next ones (``report_revision``; metrics at that step, the ``report/`` artifacts replaced).  The experiment of
 the compared runs gets a saved view of the sweep's runs grouped by arm (and by what the sweep varies) and the report
@@ -41,7 +45,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .arms import BASELINE
+from .arms import ARMS, BASELINE
 from . import dashboard, stats
 from .tracking import Tracker, resolve_uri, sweep_filter, sweep_tag
 
@@ -215,6 +219,8 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
         log.warning("%s", warnings[-1])
     n_settings = df.setting.nunique()
     domains = df[df.arm != BASELINE].groupby(["setting", "arm"]).sim_domain.nunique().to_dict()
+    diag = diagnostic_columns(df)
+    zero_shot_rows = []
     rows, metrics = [], {}
     doc = {"swept": hps, "rules": RULE_TEXT, "outcomes": OUTCOME_TEXT, "code_versions": versions,
            "warnings": warnings, "cells": {}, "curves": {}, "sensitivity": {}}
@@ -286,6 +292,16 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
                 entry["sentence"] = row["sentence"] = _sentence(row, tm, hps)
             metrics[f"transfer/auc_ratio/{key}"] = row["auc_ratio_loo"]  # the headline, as before: LOO
         row["status"] = entry["status"] = _status(c, {rule: _of(sel[rule], cell) for rule in stats.RULES})
+        expected = [] if is_base else _expected_diagnostics(arm, _of(df, cell), diag)
+        if expected:
+            per_log_zs = _zero_shot_per_log(s_loo, _of(rat["loo"], cell), df, diag, expected, hps)
+            entry["zero_shot"] = _zero_shot_cell(per_log_zs, expected, diag, row["n_logs"])
+            for name, z in entry["zero_shot"]["mean"].items():
+                row[name] = z
+                row[f"n_logs_{name}"] = entry["zero_shot"]["n_logs"][name]
+                if np.isfinite(z):
+                    metrics[f"transfer/{name}/{key}"] = z
+            zero_shot_rows += [{"key": key, **dict(zip(CELL_COLS, cell)), **r} for r in per_log_zs]
         rows.append(row)
         doc["cells"][key] = entry
         if curves is not None and len(s_loo_ok):
@@ -299,14 +315,88 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     table = pd.DataFrame(rows)
     order = table.arm.ne(BASELINE).astype(int).astype(str) + table.arm + table.learner + table.sim_domain
     table = table.iloc[np.argsort(order.to_numpy(), kind="stable")].reset_index(drop=True)
-    for col in TABLE_COLS:
+    for col in TABLE_COLS + [c for name in diag for c in (name, f"n_logs_{name}")]:
         if col not in table:
             table[col] = np.nan
     table.attrs["doc"] = doc
     table.attrs["per_log"] = _per_log_table(unpaired_all["loo"])
     table.attrs["not_scored"] = _not_scored(sel, table)
     table.attrs["incomplete"] = _incomplete(pl, hps)
+    table.attrs["zero_shot"] = _zero_shot_table(zero_shot_rows, diag, hps)
+    doc["diagnostics"] = {name: col[len("metrics."):] for name, col in diag.items()}
     return table, metrics, doc
+
+
+#: The advisers' diagnostics before any learning (``transfer.sim2real.diagnostics``): the report's name of each, the
+#: run metric it is read from (the TD error's window is in its name: ``adviser/td_error_<s>s``, default 5 s).
+ZERO_SHOT = "zero_shot_nrmse"
+SETTLE = "bank_settle_s"
+_TD_ERROR = re.compile(r"^metrics\.adviser/td_error_(\d+(?:\.\d+)?)s$")
+
+
+def diagnostic_columns(df: pd.DataFrame) -> dict:
+    """{report name: runs-table column}: ``zero_shot_nrmse`` (``adviser/zero_shot_nrmse``, the mean over the GVFs of
+    the advice's NRMSE on the scored log before any learning), ``td_error_<s>s`` (``adviser/td_error_<s>s``, one per
+    window length the runs used; ``td_error_5s`` when no run has one) and ``bank_settle_s`` (``bank/settle_s``)."""
+    td = sorted({m.group(1) for c in df.columns if (m := _TD_ERROR.match(c))}, key=float) or ["5"]
+    return {ZERO_SHOT: "metrics.adviser/zero_shot_nrmse",
+            **{f"td_error_{w}s": f"metrics.adviser/td_error_{w}s" for w in td},
+            SETTLE: "metrics.bank/settle_s"}
+
+
+def _expected_diagnostics(arm: str, runs: pd.DataFrame, diag: dict) -> list:
+    """The diagnostics a cell's runs should carry: the adviser's (zero-shot, TD error) for an arm with advisers, the
+    bank's settle time for a bank arm; for an arm this code does not know, those its runs carry."""
+    known = ARMS.get(arm)
+    carried = [n for n, col in diag.items() if col in runs and runs[col].notna().any()]
+    if known is None:
+        return carried
+    if not known.n_advisers:
+        return []
+    return [n for n in diag if n != SETTLE or known.bank or n in carried]
+
+
+def _zero_shot_per_log(s_loo: pd.DataFrame, r_loo: pd.DataFrame, df: pd.DataFrame, diag: dict, expected: list,
+                       hps) -> list:
+    """Per scored log of a cell (every one, whatever its LOO outcome): the diagnostics of the runs the report scores
+    there at the LOO-selected values (their mean over those runs; missing -- NaN, with ``missing`` saying on how many
+    runs -- unless every one of them has it: never filled), ``n_runs`` and the log's AUC ratio (NaN where unpaired)."""
+    by_id = df.set_index("run_id")
+    ratio = dict(zip(r_loo.real_log, r_loo.auc_ratio.astype(float)))
+    out = []
+    for _, s in s_loo.sort_values("real_log").iterrows():
+        ids = list(s.run_ids) if s.status == stats.SCORED else []
+        row = {"real_log": s.real_log, "status": s.status, **{h: float(s[h]) for h in hps}, "n_runs": len(ids)}
+        missing = []
+        for name in expected:
+            col = diag[name]
+            v = (by_id.loc[ids, col].to_numpy(dtype=float) if col in by_id else np.full(len(ids), np.nan))
+            ok = np.isfinite(v)
+            row[name] = float(v.mean()) if len(v) and ok.all() else np.nan
+            if len(v) and not ok.all():
+                missing.append(f"{name} on {int((~ok).sum())} of {len(v)} runs")
+        row["missing"] = "; ".join(missing)
+        row["auc_ratio_loo"] = ratio.get(s.real_log, np.nan)
+        out.append(row)
+    return out
+
+
+def _zero_shot_cell(per_log_zs: list, expected: list, diag: dict, n_logs: int) -> dict:
+    """report.json's ``zero_shot`` of a cell: per diagnostic the plain mean over the logs that have it and their
+    number (beside the cell's ``n_logs``), the metric each is read from, and the per-log rows."""
+    mean, n = {}, {}
+    for name in expected:
+        vals = [r[name] for r in per_log_zs if np.isfinite(r[name])]
+        mean[name] = float(np.mean(vals)) if vals else np.nan
+        n[name] = len(vals)
+    return {"mean": mean, "n_logs": n, "of_logs": n_logs, "metrics": {k: diag[k][len("metrics."):] for k in expected},
+            "per_log": {r["real_log"]: {k: v for k, v in r.items() if k != "real_log"} for r in per_log_zs}}
+
+
+def _zero_shot_table(rows: list, diag: dict, hps) -> pd.DataFrame:
+    cols = ["key"] + CELL_COLS + ["real_log", "status"] + list(hps) + ["n_runs"] + list(diag) + ["missing",
+                                                                                                  "auc_ratio_loo"]
+    return pd.DataFrame(rows, columns=cols)
 
 
 CELL_COLS = ["setting", "arm", "sim_domain", "learner"]
@@ -541,9 +631,13 @@ REPORT_JSON_KEYS = """report.json: {"target", "swept": [hyperparameters], "rules
                                        "time_to_threshold_base_s", "robot_time_saved": {"mean", "ci_low", "ci_high",
                                        "boot_low", "boot_high", "n", "censored", "censored_arm", "censored_base",
                                        "censored_both", "bound", "censored_logs": {LOG: "arm"|"baseline"|"both"}}},
-                  "sentence"}},
+                  "sentence",
+                  ["zero_shot": {"mean": {DIAG: value}, "n_logs": {DIAG: n}, "of_logs", "metrics": {DIAG: run metric},
+                                 "per_log": {LOG: {"status", "learner.alpha", ..., "n_runs", DIAG: value, "missing",
+                                                   "auc_ratio_loo"}}},]}},
   "sensitivity": {KEY: [{"learner.alpha", ..., "auc", "ci_low", "ci_high", "n_logs", "n_incomplete",
-                         "complete"}]}}
+                         "complete"}]},
+  "diagnostics": {DIAG: run metric}}
 KEY: the arm (<arm>_<learner> for an adaptive step size; <setting>/ before it when several settings; /<sim domain>
 after it in a sim-real gap sweep).  outcome (per cell, scored log and rule): scored | failed | running | missing |
 not selectable without leakage | rule not applicable; only "scored" logs give numbers, and a ratio is over the logs
@@ -556,7 +650,12 @@ within 10 % of the baseline's final NRMSE (its mean over the last --smooth-s sec
 whichever is more); a curve that never gets there is censored and counts as the log's length; robot_time_saved =
 1 - t_arm / t_baseline, its mean over the logs where at least one of the two got there (censored_both: the logs
 left out), with "bound": exact (nothing censored), upper (only arms censored), lower (only baselines censored) or
-undetermined (both kinds)."""
+undetermined (both kinds).  zero_shot (cells whose arm has advisers): the advisers before any learning, DIAG one of
+"zero_shot_nrmse" (run metric adviser/zero_shot_nrmse: the advice's NRMSE on the scored log, mean over the GVFs),
+"td_error_5s" (adviser/td_error_5s: its RMS TD error over the first 5 s, normalised; another window, another name)
+and, for the bank arms, "bank_settle_s" (bank/settle_s); per log the mean over the runs scored there at the
+LOO-selected values (its "n_runs"), null unless every one of them has it ("missing": on how many runs it lacks);
+"mean": the plain mean over the logs that have it, "n_logs" of them (of the cell's "of_logs" real logs)."""
 
 
 def write_report(df, doc, out_dir: Path, title: str) -> list:
@@ -579,7 +678,19 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
               f"at hyperparameters chosen without looking at the scored log (swept: {', '.join(swept) or 'none'}): "
               + "; ".join(f"**{k}**: {v}" for k, v in RULE_TEXT.items()) + ". Each config counts once, by its latest "
               "run; a configuration is complete on a log when all its seeds there FINISHED, and only complete ones "
-              "are chosen or scored.\n", _markdown(df)]
+              "are chosen or scored.\n"]
+    shown, diag_cols = _diagnostic_text(df, doc)
+    if diag_cols:
+        lines.append("The advisers before any learning, from the runs scored at the LOO-selected values (mean over "
+                     "logs; `(k of n logs)` where it is missing on some of the cell's real logs; `missing`: on none): "
+                     "**zero-shot**: the advice's NRMSE on the scored log (`adviser/zero_shot_nrmse`, mean over the "
+                     "GVFs); " + "; ".join(f"**{c}**: the advice's RMS TD error over the first {c.split()[2]} s, "
+                                           f"normalised (`adviser/td_error_{c.split()[2]}s`)"
+                                           for c in diag_cols if c.startswith("TD err")) +
+                     "; **settle s**: when the bank's member on top stopped changing (`bank/settle_s`). Per log: "
+                     "`zero_shot.csv`, against the AUC ratio: [zero_shot_vs_ratio.png](zero_shot_vs_ratio.png).\n")
+    cols = [c for c in MD_COLS if c != "status"] + diag_cols + ["status"]
+    lines.append(_markdown(shown, cols))
     sentences = [c["sentence"] for c in doc["cells"].values() if c.get("sentence")]
     if sentences:
         lines.append("\n" + "\n".join(f"- {s}." for s in sentences) + "\n")
@@ -609,6 +720,22 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
         per_log.to_csv(files[-1], index=False)
         lines.append("\nPer real log, at the LOO-selected values (seeds averaged; `status` / `status_base`: the arm's "
                      "and the baseline's outcome there):\n\n" + _markdown(per_log, list(per_log.columns)))
+    zs = df.attrs.get("zero_shot")
+    if zs is not None and len(zs):
+        files.append(out_dir / "zero_shot.csv")
+        zs.to_csv(files[-1], index=False)
+        lines.append("\nThe advisers' diagnostics per real log, at the LOO-selected values (seeds averaged; missing "
+                     "unless every scored run there has it; `status`: the arm's LOO outcome there):\n\n"
+                     + _markdown(zs.drop(columns=CELL_COLS), [c for c in zs.columns if c not in CELL_COLS]))
+        points = {}
+        for key, g in zs.groupby("key", sort=True):
+            points[key] = (g[ZERO_SHOT].to_numpy(dtype=float), g.auc_ratio_loo.to_numpy(dtype=float))
+        if any((np.isfinite(x) & np.isfinite(y)).any() for x, y in points.values()):
+            from .plots import plot_zero_shot_vs_ratio
+
+            files.append(plot_zero_shot_vs_ratio(
+                out_dir / "zero_shot_vs_ratio.png", points,
+                f"{title}: zero-shot error against the transfer ratio, one point per (cell, real log)"))
     files[1].write_text("\n".join(lines))
     files[2].write_text(json.dumps(_jsonable({"target": title, **{k: v for k, v in doc.items() if k != "curves"}}),
                                    indent=1))
@@ -678,6 +805,32 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
     return files
 
 
+def _diagnostic_text(df: pd.DataFrame, doc: dict) -> tuple[pd.DataFrame, list]:
+    """The headline table with the advisers' diagnostics as text columns (``zero-shot``, ``TD err <s> s``, ``settle
+    s``): the mean over logs, ``(k of n logs)`` beside it where fewer than the cell's real logs have it, ``missing``
+    where none has it, empty for a cell without advisers; and the names of the columns shown."""
+    names = list(doc.get("diagnostics", {}))
+    label = {n: "zero-shot" if n == ZERO_SHOT else "settle s" if n == SETTLE else f"TD err {n[9:-1]} s"
+             for n in names}
+    cells = doc.get("cells", {})
+    shown = df.copy()
+    used = []
+    for n in names:
+        text = []
+        for _, r in df.iterrows():
+            zs = cells.get(r.key, {}).get("zero_shot")
+            if zs is None or n not in zs["mean"]:
+                text.append("")
+                continue
+            k, of = zs["n_logs"][n], zs["of_logs"]
+            m = zs["mean"][n]
+            text.append("missing" if not k else f"{m:.3f}" + (f" ({k} of {of} logs)" if k < of else ""))
+        if any(text):
+            shown[label[n]] = text
+            used.append(label[n])
+    return shown, used
+
+
 def _best_table(doc: dict, swept) -> pd.DataFrame | None:
     """Per cell the value with the lowest mean AUC over the real logs, among the values complete on every one of the
     cell's real logs (a value that failed on one log is not a candidate)."""
@@ -728,19 +881,24 @@ def _run_note(df: pd.DataFrame, target: str, max_rows: int = 30) -> str:
     rows = [r for _, r in df.iterrows() if not (r.arm == BASELINE and r.learner == "fixed")]
     lines = [f"**{target}**: AUC(arm) / AUC(none) of the NRMSE learning curve per real log, at hyperparameters "
              "chosen leave-one-log-out; mean and 95 % t-interval over logs (< 1: the arm learns faster).", "",
-             "| cell | AUC ratio | 95 % CI | logs | robot time saved | status |", "|---|---|---|---|---|---|"]
+             "| cell | AUC ratio | 95 % CI | logs | robot time saved | zero-shot NRMSE | status |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows[:max_rows]:
         ci = f"{num(r.auc_ratio_loo_ci_low)}..{num(r.auc_ratio_loo_ci_high)}" \
             if np.isfinite(r.get("auc_ratio_loo_ci_low", np.nan)) else "–"
         saved = num(r.get("robot_time_saved", np.nan), "{:.0%}")
-        lines.append(f"| {r.key} | {num(r.auc_ratio_loo)} | {ci} | {r.n_logs_loo} | {saved} | {r.status} |")
+        zs = num(r.get(ZERO_SHOT, np.nan))
+        n_zs, n = r.get(f"n_logs_{ZERO_SHOT}", np.nan), r.n_logs
+        if zs != "–" and np.isfinite(n_zs) and n_zs < n:
+            zs += f" ({int(n_zs)} of {n} logs)"
+        lines.append(f"| {r.key} | {num(r.auc_ratio_loo)} | {ci} | {r.n_logs_loo} | {saved} | {zs} | {r.status} |")
     if len(rows) > max_rows:
-        lines.append(f"| ... {len(rows) - max_rows} more in report.md | | | | | |")
+        lines.append(f"| ... {len(rows) - max_rows} more in report.md | | | | | | |")
     sentences = [s for s in df.get("sentence", pd.Series(dtype=object)).dropna()]
     if sentences:
         lines += [""] + [f"- {s}." for s in sentences[:max_rows]]
     lines += ["", "Plots and the full tables: *Artifacts* → `report/auc_ratios.png`, `report/learning_curves.png`, "
-                  "`report/report.md`."]
+                  "`report/zero_shot_vs_ratio.png`, `report/report.md`."]
     return "\n".join(lines)[:7900]
 
 
@@ -787,7 +945,8 @@ def _log_report(client, uri: str, runs: pd.DataFrame, df: pd.DataFrame, doc: dic
 
 PRINT_COLS = ["arm", "sim_domain", "learner", "n_logs", "n_seeds", "selected_loo", "auc_nrmse", "auc_ratio_loo",
               "auc_ratio_loo_ci_low", "auc_ratio_loo_ci_high", "n_logs_loo", "auc_ratio_sim", "n_logs_sim",
-              "auc_ratio_oracle", "n_logs_oracle", "robot_time_saved", "saving_bound", "status"]
+              "auc_ratio_oracle", "n_logs_oracle", "robot_time_saved", "saving_bound", ZERO_SHOT,
+              f"n_logs_{ZERO_SHOT}", "status"]
 
 
 def main(argv=None) -> int:
