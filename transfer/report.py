@@ -220,6 +220,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     n_settings = df.setting.nunique()
     domains = df[df.arm != BASELINE].groupby(["setting", "arm"]).sim_domain.nunique().to_dict()
     diag = diagnostic_columns(df)
+    run_diag = df.set_index("run_id")[[c for c in diag.values() if c in df]]  # narrow: the runs table is wide
     zero_shot_rows = []
     rows, metrics = [], {}
     doc = {"swept": hps, "rules": RULE_TEXT, "outcomes": OUTCOME_TEXT, "code_versions": versions,
@@ -294,7 +295,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
         row["status"] = entry["status"] = _status(c, {rule: _of(sel[rule], cell) for rule in stats.RULES})
         expected = [] if is_base else _expected_diagnostics(arm, _of(df, cell), diag)
         if expected:
-            per_log_zs = _zero_shot_per_log(s_loo, _of(rat["loo"], cell), df, diag, expected, hps)
+            per_log_zs = _zero_shot_per_log(s_loo, _of(rat["loo"], cell), run_diag, diag, expected, hps)
             entry["zero_shot"] = _zero_shot_cell(per_log_zs, expected, diag, row["n_logs"])
             for name, z in entry["zero_shot"]["mean"].items():
                 row[name] = z
@@ -356,12 +357,12 @@ def _expected_diagnostics(arm: str, runs: pd.DataFrame, diag: dict) -> list:
     return [n for n in diag if n != SETTLE or known.bank or n in carried]
 
 
-def _zero_shot_per_log(s_loo: pd.DataFrame, r_loo: pd.DataFrame, df: pd.DataFrame, diag: dict, expected: list,
+def _zero_shot_per_log(s_loo: pd.DataFrame, r_loo: pd.DataFrame, by_id: pd.DataFrame, diag: dict, expected: list,
                        hps) -> list:
     """Per scored log of a cell (every one, whatever its LOO outcome): the diagnostics of the runs the report scores
     there at the LOO-selected values (their mean over those runs; missing -- NaN, with ``missing`` saying on how many
-    runs -- unless every one of them has it: never filled), ``n_runs`` and the log's AUC ratio (NaN where unpaired)."""
-    by_id = df.set_index("run_id")
+    runs -- unless every one of them has it: never filled), ``n_runs`` and the log's AUC ratio (NaN where unpaired).
+    ``by_id``: the diagnostics' columns of the runs table, indexed by run id."""
     ratio = dict(zip(r_loo.real_log, r_loo.auc_ratio.astype(float)))
     out = []
     for _, s in s_loo.sort_values("real_log").iterrows():
