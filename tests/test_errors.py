@@ -25,7 +25,7 @@ def test_an_unknown_key_gets_the_closest_valid_one_and_the_valid_keys():
     assert "'+' cannot add keys there" in added
     # the top level, a nested node, a list element's schema
     assert unknown_key_message("sead").startswith("config: unknown key 'sead': did you mean 'seed'? Valid keys of "
-                                                  "the top level: adviser, ensemble_domain, evaluation")
+                                                  "the top level: adviser, control, ensemble_domain, evaluation")
     assert "did you mean 'adviser.bank.combine.eta'?" in unknown_key_message("adviser.bank.combine.eat")
     assert "did you mean 'topology.layers.0.form'?" in unknown_key_message("topology.layers.0.fomr")
     assert unknown_key_message("nothing_like_it").startswith("config: unknown key 'nothing_like_it'. Valid keys")

@@ -30,6 +30,7 @@ from conftest import ROOT
 from logs.logs_tables import random_table
 from transfer.advisers import Adviser, AdviserError, load_adviser
 from transfer.features import FeatureSpec, MissingSignalError, SignalRange
+from transfer.config import ConfigError
 from transfer.learners import Horde, gamma_from_steps
 from transfer.logs import LogFormatError, load_log, save_log
 from transfer.logs.derive import wrap_counter
@@ -484,7 +485,7 @@ ROWS = [
     # Hydra's own hint for an unknown key ("use +learner.lamda=0.5") leads to a run that silently ignores the key.
     Row("config-unknown-key-appended-with-plus",  # Hydra lets '+key' through its closed schema; the run refuses it
         lambda tmp, c: _run_app(c, tmp, "+learner.lamda=0.5", *_small(tmp)),
-        ValueError, r"^config: unknown key 'learner\.lamda': did you mean 'learner\.lam'\? Valid keys of 'learner': "
+        ConfigError, r"^config: unknown key 'learner\.lamda': did you mean 'learner\.lam'\? Valid keys of 'learner': "
                     r"algorithm, alpha, beta, dtype, form, lam, meta_rate, step_size, tau, trace$"),
     # 11. more that users hit
     Row("parquet-empty-file",

@@ -12,6 +12,8 @@ import copy
 import math
 
 import numpy as np
+from pathlib import Path
+
 import pytest
 from omegaconf import OmegaConf
 
@@ -97,7 +99,10 @@ def test_the_conflict_stops_the_transfer_run_at_start_up(compose, tmp_path):
     assert adviser_plan(compose("experiment=lightbump_transfer", "adviser=none", *over)).sim is None
 
 
-@pytest.mark.parametrize("domain", ["calibrated", "calibrated_robot"])
+SHIPPED_CALIBRATED = sorted(p.stem for p in (Path(__file__).resolve().parents[1] / "conf/sim/domain").glob("calibrated*.yaml"))
+
+
+@pytest.mark.parametrize("domain", SHIPPED_CALIBRATED)
 def test_the_shipped_calibrated_domains_compose_with_the_default_variation(compose, tmp_path, domain):
     from transfer.config import adviser_plan
 

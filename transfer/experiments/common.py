@@ -235,6 +235,9 @@ def run_params(cfg, arm=None) -> dict:
     for k in _OUTPUT_ONLY:
         c.pop(k, None)
     c["learner"] = _learner_params(c["learner"])
+    if c["experiment"]["family"] != "reflex_control":  # the reflex and the closed loop apply to control episodes only
+        c.pop("reflex", None)
+        c.pop("control", None)
     if arm is None:  # a topology experiment
         for k in ("transfer", "adviser", "ensemble_domain") + (() if c["experiment"]["family"] == "pulses" else
                                                                ("pulses",)):

@@ -39,8 +39,8 @@
 # Edited by hand (h/calib2) into a robot domain: the `scene: {}` this calibration
 # wrote (one wall fitted jointly to both logs, CAL_VERSION 1) is removed, so that the wall is the arena's or the session
 # variation's (lightbump_transfer varies it; a domain's scene and the variation may not name one setting).  The robot
-# parameters below are unchanged.  conf/sim/domain/calibrated_robot.yaml is the newer calibration (robot jointly,
-# the wall per log).
+# parameters below are unchanged.  `python -m sim.calibrate` now fits the robot jointly and
+# the wall per log, writing a robot domain (default out=conf/sim/domain/calibrated_robot.yaml).
 name: calibrated
 reflectance: {beige_tile: 0.8, black_tile: 0.14, black_tape: 0.05, blue_tape: 0.45, white_wall: 0.85, cardboard: 0.6, white_plastic: 0.8,
   dark_plastic: 0.25}
