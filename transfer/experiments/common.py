@@ -15,6 +15,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from .. import dashboard
 from ..evaluation import ideal_prediction, learning_curve, nrmse, summarize_curve, valid_mask
@@ -406,8 +407,10 @@ def _job_number() -> tuple[int, bool]:
         from hydra.types import RunMode
 
         hc = HydraConfig.get()
-        return int(hc.job.num), hc.mode == RunMode.MULTIRUN
-    except (ValueError, ImportError, TypeError):
+        if hc.mode != RunMode.MULTIRUN:  # a single run has no job number (hydra.job.num is '???' there)
+            return 0, False
+        return int(hc.job.num), True
+    except (ValueError, ImportError, TypeError, OmegaConfBaseException):
         return 0, False
 
 
