@@ -40,8 +40,11 @@ run: install
 ui: install
 	$(VENV)/bin/mlflow ui --backend-store-uri sqlite:///runs/mlflow.db --workers 1 --port $(MLFLOW_PORT)
 
+# Both cores (pytest-xdist; a test file stays on one worker, so its module fixtures are built once); TEST_JOBS=0 runs
+# in one process.
+TEST_JOBS ?= 2
 test: install
-	$(PY) -m pytest -m "not slow"
+	$(PY) -m pytest -m "not slow" $(if $(filter 0,$(TEST_JOBS)),,-n $(TEST_JOBS) --dist loadfile)
 
 # The long-run test (a 2-hour-equivalent log through the transfer topology): memory and throughput over time.
 soak: install
