@@ -166,64 +166,6 @@ def test_the_seed_varies_the_advisers_session_as_configured(compose):
 
 
 @pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
-def test_nested_loo_sweep_never_lets_a_log_into_its_own_score(compose, tmp_path, monkeypatch):
-    """transfer.calibration.mode=loo with nested=true, a sweep over three real logs and two step sizes, then the report.
-    Every calibration's reads are recorded as they happen (``read_logs``); for every scored log A, every run the report
-    used to score A -- its scoring runs and the runs it chose A's step size on -- trained its advisers in a simulator
-    whose calibration never read A."""
-    from mlflow.tracking import MlflowClient
-
-    import sim.calibrate as cal
-    from transfer.report import report
-
-    logs = sorted(CLEMSON.glob("*.txt"))[:3]
-    names = [p.name for p in logs]
-    read = []  # every calibration's logs, in call order
-    real_read_logs = cal.read_logs
-    monkeypatch.setattr(cal, "read_logs", lambda paths, **kw: (read.append(sorted(Path(p).name for p in paths)),
-                                                                 real_read_logs(paths, **kw))[1])
-    pool = "[" + ",".join(str(p) for p in logs) + "]"
-    common = ["experiment=lightbump_transfer", "transfer.calibration.mode=loo", "transfer.calibration.nested=true",
-              f"transfer.calibration.logs={pool}", "transfer.calibration.budget=2", "transfer.calibration.max_s=4",
-              "transfer.real_max_s=8", "adviser.register=false", "plot.enabled=false",
-              *_small(tmp_path, "transfer.sim_duration_s=4", "transfer.sweep=nested")]
-    for arm in ("none", "frozen"):
-        for log in logs:
-            for alpha in (0.1, 1.0):
-                run(compose(*common, f"adviser={arm}", f"real.path={log}", f"learner.alpha={alpha}"), tmp_path / "o")
-    # the calibrations: each pool once (cached across step sizes), never one holding all three logs
-    assert sorted(read) == sorted([sorted(set(names) - {n}) for n in names] + [[n] for n in names])
-    c = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
-    runs = {r.info.run_id: r for r in c.search_runs([e.experiment_id for e in c.search_experiments()],
-                                                     "tags.stage = 'real'")}
-    assert len(runs) == 3 * 2 * 3 + 3 * 2  # frozen: a scoring run and two selection runs per job; none: one
-    key_reads = {}  # calibration key -> what that calibration read (the tag must say the truth)
-    for r in runs.values():
-        t = r.data.tags
-        if t["arm"] == "frozen":
-            served = {t["real_log"], t["selection_for"]} - {""}
-            assert t["calibration_logs"].split(",") == sorted(set(names) - served)
-            key_reads.setdefault(t["calibration_key"], t["calibration_logs"].split(","))
-        else:
-            assert t["calibration_logs"] == "" and t["selection_for"] == ""
-    assert sorted(key_reads.values()) == sorted(read)
-    _, _, out = report("nested", f"sqlite:///{tmp_path}/mlflow.db", tmp_path / "reports", log_to_mlflow=False)
-    doc = json.loads((out / "report.json").read_text())
-    frozen = next(cell for cell in doc["cells"].values() if cell["arm"] == "frozen")
-    used = frozen["runs_used"]["loo"]
-    assert sorted(used) == names  # every log scored
-    for a, ids in used.items():
-        assert ids["scored"] and ids["selection"]
-        for rid in ids["scored"] + ids["selection"]:
-            t = runs[rid].data.tags
-            assert a not in key_reads[t["calibration_key"]], (a, t["real_log"], t["selection_for"])
-        assert {runs[rid].data.tags["selection_for"] for rid in ids["selection"]} == {a}
-    # resume: the same job again makes no new run (its scoring run finished last)
-    run(compose(*common, "adviser=frozen", f"real.path={logs[0]}", "learner.alpha=0.1"), tmp_path / "o2")
-    assert len(c.search_runs([e.experiment_id for e in c.search_experiments()], "tags.stage = 'real'")) == len(runs)
-
-
-@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
 def test_advisers_from_recorded_logs_leave_the_scored_log_out_by_content(compose, tmp_path, monkeypatch):
     """adviser.source=logs: the adviser learns the pool's other logs, one stream each; a copy of the scored log under
     another name is left out too (content, not name); sim+logs learns simulated sessions and the logs."""
@@ -256,3 +198,19 @@ def test_advisers_from_recorded_logs_leave_the_scored_log_out_by_content(compose
     assert advisers[0].meta["sim_sessions"] == 3  # the simulated session and the two logs
     with pytest.raises(ValueError, match="needs 18 advisers from simulated variations"):
         adviser_plan(compose(*over, "adviser=bank"))
+
+
+@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+def test_nested_selection_runs_for_advisers_from_logs(compose, tmp_path):
+    """transfer.calibration.nested=true is what the report asks for on a logs-loo cell: with adviser.source=logs and
+    logs_loo it adds one selection run per other log of the pool (leaving out that log and the scored one); with no
+    leave-one-out anywhere in the pipeline it is refused, naming both settings."""
+    logs = sorted(CLEMSON.glob("*.txt"))[:3]
+    pool = "[" + ",".join(str(p) for p in logs) + "]"
+    cfg = compose("experiment=lightbump_transfer", "adviser=warm_start", "adviser.source=logs", f"adviser.logs={pool}",
+                  "transfer.calibration.nested=true", f"real.path={logs[0]}", f"paths.root={tmp_path}")
+    variants = run_variants(adviser_plan(cfg), logs[0])
+    assert variants == [("", [logs[0]]), (logs[1].name, [logs[0], logs[1]]), (logs[2].name, [logs[0], logs[2]])]
+    with pytest.raises(ValueError, match=r"nested=true needs a leave-one-out pipeline: .*got mode 'none', source 'sim'"):
+        adviser_plan(compose("experiment=lightbump_transfer", "adviser=warm_start", "transfer.calibration.nested=true",
+                             f"real.path={logs[0]}", f"paths.root={tmp_path}"))

@@ -417,6 +417,10 @@ def adviser_plan(cfg, arm=None):
                              f"variations; an adviser from logs is one (use frozen, warm_start or prior)")
         tag = "logs-loo" if A.logs_loo else "logs"
         domain_name = tag if source == "logs" else f"{domain_name}+{tag}"
+    if n and not A.uri and calibration.nested and calibration.mode != "loo" and not ("logs" in source and A.logs_loo):
+        raise ValueError(f"transfer.calibration.nested=true needs a leave-one-out pipeline: transfer.calibration.mode="
+                         f"loo, or adviser.source=logs|sim+logs with adviser.logs_loo=true (got mode '{calibration.mode}', "
+                         f"source '{source}'): only those can let a log into another's step-size selection")
     return AdviserPlan(n=n, uris=uris, sim=sim, sim_domain=domain_name, sessions=int(T.sim_sessions),
                        duration_s=float(T.sim_duration_s), variation=variation,
                        seed=int(cfg.seed), learner=OmegaConf.to_object(A.learner),

@@ -67,9 +67,6 @@ class CalibrationPlan:
                              "(transfer.questions)")
         if self.mode != "none" and not self.logs:
             raise ValueError("transfer.calibration.logs: no logs to calibrate on (give the pool of real logs)")
-        if self.nested and self.mode != "loo":
-            raise ValueError(f"transfer.calibration.nested=true needs transfer.calibration.mode=loo (got "
-                             f"'{self.mode}'): only leave-one-out calibration can leak into the step-size selection")
 
 
 @dataclass
