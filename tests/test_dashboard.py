@@ -202,3 +202,31 @@ def test_the_shared_prefix_of_the_swept_logs_is_left_out_of_the_names():
     assert _stem_prefix(["d/LightBump_R3_wall_1.txt", "d/LightBump_R6_corner_1.txt"]) == "LightBump_"
     assert _stem_prefix(["a/x.txt"]) == "" and _stem_prefix(["a/wall.txt", "b/corner.txt"]) == ""
     assert _stem_prefix(["a/run_1.parquet", "a/run_1.bag"]) == ""  # the same stem: kept whole
+
+
+def test_a_concurrent_experiment_tag_insert_is_retried_as_an_update():
+    """Four jobs starting at once against one store each set the new experiment's tags; MLflow's SQL store merges a tag
+    (select, then insert), so the slower job's insert fails on the UNIQUE constraint (seen against a tracking server).
+    The tag exists by then, and setting it again updates it: the job goes on."""
+    from mlflow.exceptions import RestException
+
+    from transfer.tracking import _set_experiment_tag
+
+    calls = []
+
+    class Client:
+        def set_experiment_tag(self, eid, key, value):
+            calls.append((eid, key, value))
+            if len(calls) == 1:
+                raise RestException({"error_code": "BAD_REQUEST", "message": "(sqlite3.IntegrityError) UNIQUE constraint "
+                                     "failed: experiment_tags.key, experiment_tags.experiment_id"})
+
+    _set_experiment_tag(Client(), "1", "mlflow.experimentKind", "custom_model_development", retries=2)
+    assert calls == [("1", "mlflow.experimentKind", "custom_model_development")] * 2
+
+    class Broken:
+        def set_experiment_tag(self, eid, key, value):
+            raise RestException({"error_code": "BAD_REQUEST", "message": "no such experiment"})
+
+    with pytest.raises(RestException, match="no such experiment"):
+        _set_experiment_tag(Broken(), "1", "k", "v", retries=2)

@@ -86,6 +86,19 @@ def _retry(fn, retries: int):
             time.sleep(delay)
 
 
+def _set_experiment_tag(client, experiment_id: str, key: str, value: str, retries: int) -> None:
+    """``client.set_experiment_tag`` safe against a concurrent setter: MLflow's SQL store merges the tag (select, then
+    insert when absent), so two jobs setting a new tag at once can fail with a UNIQUE-constraint error; the tag then
+    exists and setting it again updates it."""
+    for attempt in range(3):
+        try:
+            return _retry(lambda: client.set_experiment_tag(experiment_id, key, value), retries)
+        except Exception as e:
+            if "UNIQUE constraint" not in str(e) or attempt == 2:
+                raise
+            time.sleep(0.05 * (1 + random.random()))
+
+
 def sweep_tag(sweep: str) -> str:
     """The tag that marks a run as a member of ``sweep`` (value "1"): one tag per sweep, found by exact match."""
     if not TAG_KEY_CHARS.match(str(sweep)):
@@ -220,7 +233,7 @@ class Tracker:
             have = exp.tags
         for k, v in self.initial_tags.items():
             if k not in have:
-                _retry(lambda: self.client.set_experiment_tag(self._experiment_id, k, str(v)), retries)
+                _set_experiment_tag(self.client, self._experiment_id, k, str(v), retries)
 
     def companion(self, suffix: str, experiment_tags: Mapping[str, str] | None = None) -> "Tracker":
         """The tracker of the experiment ``<this experiment>/<suffix>`` in the same store (same client), created on its
@@ -235,7 +248,7 @@ class Tracker:
 
     def set_experiment_tags(self, tags: Mapping[str, str]) -> None:
         for k, v in tags.items():
-            _retry(lambda: self.client.set_experiment_tag(self.experiment_id, str(k), str(v)), self.retries)
+            _set_experiment_tag(self.client, self.experiment_id, str(k), str(v), self.retries)
 
     def find_runs(self, filter_string: str, max_results: int = 100) -> list:
         """This experiment's runs matching ``filter_string``, the newest first."""
