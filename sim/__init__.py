@@ -27,3 +27,31 @@ Modules (data flows top to bottom):
 
 Every PyBullet call passes ``physicsClientId``, so several simulations can run in one process.
 """
+
+
+def _load_pybullet_quietly() -> None:
+    """PyBullet's C extension writes ``pybullet build time: ...`` to the process's stderr when it loads, a line in
+    every job's console output: load it here once with file descriptor 2 pointed at /dev/null for the import only (an
+    import error still raises, as an exception).  Later ``import pybullet`` statements find it loaded."""
+    import os
+    import sys
+
+    if "pybullet" in sys.modules:
+        return
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):  # no usable fd 2 (an embedded interpreter): load it as it is
+        import pybullet  # noqa: F401
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        import pybullet  # noqa: F401
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
+_load_pybullet_quietly()
