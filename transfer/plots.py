@@ -11,7 +11,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_predictions", "plot_learning_curves", "plot_weights", "plot_zero_shot_vs_ratio"]
+__all__ = ["plot_predictions", "plot_learning_curves", "plot_weights", "plot_zero_shot_vs_ratio", "save_figure"]
+
+
+def save_figure(fig, path: Path, dpi: int = 110) -> Path:
+    """Lay ``fig`` out, write it to ``path`` (its folder made if missing), release it from pyplot; returns the path."""
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
 
 
 def plot_predictions(path: Path, steps: np.ndarray, panels: Sequence[dict], title: str = "") -> Path:
@@ -30,10 +40,7 @@ def plot_predictions(path: Path, steps: np.ndarray, panels: Sequence[dict], titl
     axes[-1, 0].set_xlabel("step")
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_learning_curves(path: Path, curves: Mapping[str, tuple], title: str = "", highlight: Sequence[str] = ()) -> Path:
@@ -49,10 +56,7 @@ def plot_learning_curves(path: Path, curves: Mapping[str, tuple], title: str = "
     ax.legend(fontsize=7, ncol=2, loc="upper right")
     if title:
         ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_weights(path: Path, t_s: np.ndarray, W: np.ndarray, labels: Sequence[str], title: str = "",
@@ -72,12 +76,7 @@ def plot_weights(path: Path, t_s: np.ndarray, W: np.ndarray, labels: Sequence[st
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="center right")
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 def plot_zero_shot_vs_ratio(path: Path, points: Mapping[str, tuple], title: str = "") -> Path:
@@ -101,9 +100,4 @@ def plot_zero_shot_vs_ratio(path: Path, points: Mapping[str, tuple], title: str 
     ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     if title:
         ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -354,10 +354,6 @@ class Topology:
         """Whether layer ``li`` has an off-policy group (a rho column)."""
         return any(g.rho is not None for g in self.layers[li].groups)
 
-    def gvf_rho(self, j: int) -> Optional[str]:
-        """The rho column of GVF ``j`` (None: on-policy)."""
-        return self.gvfs[j].rho
-
     def _check_prior(self, li: int, L: LayerDef) -> None:
         if not L.prior:
             return
@@ -541,6 +537,7 @@ class OnlineRun:
         self._mix_idx = [np.array([[col[nm] for nm in m] for m in L.mixture.members], dtype=np.intp)
                          if L.mixture is not None else None for L in topo.layers]
         self._mix_log = [([], []) if L.mixture is not None else None for L in topo.layers]
+        self._mix_every = [max(1, int(L.mixture.record_every)) if L.mixture is not None else None for L in topo.layers]
         self._inputs, self._cumulants, self._steppers, self._rows, self._cum_rows = [], [], [], [], []
         for li, spec in enumerate(topo.specs):
             targets = [topo.gvfs[j].target for j in topo.layer_gvfs[li]]
@@ -619,14 +616,9 @@ class OnlineRun:
         y = np.zeros(len(self.y))
         for li, h in enumerate(self.hordes):
             if self._mixing[li]:
-                c = None
-                if self.t > 0:
-                    c = self._cum_rows[li][self.t] if self._cum_rows[li] is not None else np.array(
-                        [y[k] if is_gvf else self._value(values, k) for is_gvf, k in self._cumulants[li]],
-                        dtype=np.float64)
+                c = self._cumulant(li, values, y) if self.t > 0 else None
                 y[self._members[li]] = h.step(y[self._mix_idx[li]], c)  # Hedge: yhat_t from the members' y_t
-                every = self.topology.layers[li].mixture.record_every
-                if self.t % max(1, int(every)) == 0:
+                if self.t % self._mix_every[li] == 0:
                     self._mix_log[li][0].append(self.t)
                     self._mix_log[li][1].append(h.weights.copy())
                 continue
@@ -637,8 +629,7 @@ class OnlineRun:
                                                       for is_gvf, k in self._inputs[li]], dtype=np.float64))
             pr = self._prior[li]
             if self.t > 0 and not self._frozen[li]:
-                c = self._cum_rows[li][self.t] if self._cum_rows[li] is not None else np.array(
-                    [y[k] if is_gvf else self._value(values, k) for is_gvf, k in self._cumulants[li]], dtype=np.float64)
+                c = self._cumulant(li, values, y)
                 rho = self._rho(li, values)  # rho_t of the transition t-1 -> t (row t's action), per GVF
                 if pr is not None:
                     self._prior_update(pr, h, x, c, y[pr["idx"]], li, rho)
@@ -654,6 +645,14 @@ class OnlineRun:
             self._x[li] = x
         self.y = y
         return y
+
+    def _cumulant(self, li: int, values, y: np.ndarray) -> np.ndarray:
+        """c_t of layer ``li``'s GVFs: the recorded row, or per GVF its target's value (an earlier layer's output in
+        ``y`` or a sample's signal)."""
+        if self._cum_rows[li] is not None:
+            return self._cum_rows[li][self.t]
+        return np.array([y[k] if is_gvf else self._value(values, k) for is_gvf, k in self._cumulants[li]],
+                        dtype=np.float64)
 
     def _rho(self, li: int, values) -> Optional[np.ndarray]:
         """rho_t per GVF of an off-policy layer (1 for its on-policy GVFs); None for an on-policy layer."""

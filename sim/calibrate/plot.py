@@ -42,6 +42,8 @@ def overlay_plot(result: CalibrationResult, logs: list[dict], sim_node: dict, ob
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from transfer.plots import save_figure
+
     objective = objective if isinstance(objective, Objective) else Objective()
     real = logs[0]["table"]
     period = spin_period(features(real, objective)["rates"], sim_node)
@@ -105,9 +107,4 @@ def overlay_plot(result: CalibrationResult, logs: list[dict], sim_node: dict, ob
     axes[-1, 1].set_xlabel("quantile level")
     fig.suptitle(f"sim.calibrate ({result.settings['objective']['name']}): {result.initial:.3f} (nominal) -> "
                  f"{result.final:.3f} (calibrated) on {', '.join(n for n, _ in result.logs)}", fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

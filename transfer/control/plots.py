@@ -24,6 +24,7 @@ def plot_episode(path: Path, t: np.ndarray, onsets: np.ndarray, value: np.ndarra
     """Top: cumulative collisions and firings over the episode.  Bottom: the watched prediction over the first
     ``window_s`` seconds with the threshold, bump onsets and firings."""
     plt = _plt()
+    from ..plots import save_figure
     fig, (a, b) = plt.subplots(2, 1, figsize=(10, 6.5))
     a.step(t[onsets], np.arange(1, len(onsets) + 1), where="post", label="collisions (bump onsets)")
     k = np.flatnonzero(fired)
@@ -49,15 +50,13 @@ def plot_episode(path: Path, t: np.ndarray, onsets: np.ndarray, value: np.ndarra
     b.set_ylabel("prediction")
     if b.get_legend_handles_labels()[0]:
         b.legend(loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_collisions_per_minute(path: Path, curves: Mapping[str, dict], title: str) -> Path:
     """``curves[label] = {"minute": [...], "mean": [...], "low": [...], "high": [...], "n": int}``."""
     plt = _plt()
+    from ..plots import save_figure
     fig, ax = plt.subplots(figsize=(8.5, 5))
     for label, c in curves.items():
         m = np.asarray(c["minute"], dtype=float)
@@ -70,7 +69,4 @@ def plot_collisions_per_minute(path: Path, curves: Mapping[str, dict], title: st
     ax.set_ylim(bottom=0)
     ax.set_title(title)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -50,6 +50,8 @@ def plot_log(table: pd.DataFrame, path: str | Path, title: str = "") -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..plots import save_figure
+
     t = table["t"].to_numpy(float)
     signals = _columns(table, lambda f: f.dtype == "uint16")
     velocities = _columns(table, lambda f: f.unit == "mm/s")
@@ -104,9 +106,4 @@ def plot_log(table: pd.DataFrame, path: str | Path, title: str = "") -> Path:
         ax.grid(alpha=0.3)
     full[-1].set_xlabel("t (s)")
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
