@@ -9,7 +9,8 @@ endif
 SEEDS ?= 0,1,2
 ARMS  ?= none,frozen,warm_start
 
-.PHONY: install run test test-slow bench soak ui mlflow-server real-logs real-data sim-tuning-logs sensitivity clean
+.PHONY: install run test lint-imports docs check-install test-slow bench soak ui mlflow-server real-logs real-data \
+        sim-tuning-logs sensitivity clean
 MLFLOW_PORT ?= 5000
 # The real Roomba logs (python -m transfer.logs fetch); offline, MIRROR=DIR_OR_URL fetches from a copy instead.
 DATA    := runs/data/clemson-roomba
@@ -43,8 +44,20 @@ ui: install
 # Both cores (pytest-xdist; a test file stays on one worker, so its module fixtures are built once); TEST_JOBS=0 runs
 # in one process.
 TEST_JOBS ?= 2
-test: install
+test: install lint-imports docs
 	$(PY) -m pytest -m "not slow" $(if $(filter 0,$(TEST_JOBS)),,-n $(TEST_JOBS) --dist loadfile)
+
+# The layers contract (pyproject.toml, [tool.importlinter]): each layer imports only those below it, no circles.
+lint-imports: install
+	$(VENV)/bin/lint-imports
+
+# The docs site (mkdocs.yml, docs/): --strict fails on a broken link, a missing page or an API name that moved.
+docs: install
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet --site-dir runs/site
+
+# A non-editable install (pip install .) into a fresh venv, run from another folder: conf/ ships as package data.
+check-install:
+	bash .ci/check-install
 
 # The end-to-end checks too slow for make test (marked slow), except the soak below.
 test-slow: install

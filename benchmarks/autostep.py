@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from transfer.features import FeatureSpec, SignalRange  # noqa: E402
-from transfer.learners import AutostepHorde, Horde, gamma_from_steps  # noqa: E402
+from gvf.features import FeatureSpec, SignalRange  # noqa: E402
+from gvf.learners import AutostepHorde, Horde, gamma_from_steps  # noqa: E402
 
 SIGNALS = ["light_bump_left_signal", "light_bump_front_left_signal", "light_bump_center_left_signal",
            "light_bump_center_right_signal", "light_bump_front_right_signal", "light_bump_right_signal"]

@@ -30,7 +30,7 @@ sys.path.insert(0, str(HERE))
 import autostep as lightbump_bench  # noqa: E402  (benchmarks/autostep.py: the lightbump workload)
 import horde as nexting_bench  # noqa: E402  (benchmarks/horde.py: the nexting workload)
 
-from transfer.learners import GTDHorde, Horde  # noqa: E402
+from gvf.learners import GTDHorde, Horde  # noqa: E402
 
 WARMUP = 100
 LAM, ALPHA, BETA = 0.9, 0.1, 0.05

@@ -3,7 +3,7 @@
 6,000 GVFs (1,000 signals x 6 timescales, 0.1-8 s at 10 Hz, i.e. 1-80 steps) over 6,065 binary features with 457
 active per step: a bias unit plus 57 tile coders (8 tilings; 17 with 13 tiles, 40 with 12) of smooth random-walk
 signals.  lambda = 0.9, float64, exact traces.  Baseline: the same workload through the plain per-GVF loop of
-``transfer.learners.reference`` (dense traces, one GVF at a time).
+``gvf.learners.reference`` (dense traces, one GVF at a time).
 
     python benchmarks/horde.py [--steps N] [--naive-steps N] [--json PATH]
 """
@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from transfer.features import FeatureSpec, SignalRange  # noqa: E402
-from transfer.learners import Horde, gamma_from_steps  # noqa: E402
-from transfer.learners.reference import PlainHorde  # noqa: E402
+from gvf.features import FeatureSpec, SignalRange  # noqa: E402
+from gvf.learners import Horde, gamma_from_steps  # noqa: E402
+from gvf.learners.reference import PlainHorde  # noqa: E402
 
 N_SIGNALS, N_TIMESCALES, TILINGS = 1000, 6, 8
 

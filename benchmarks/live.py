@@ -30,12 +30,11 @@ LOG_DIR = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
 
 def _setup(arm: str):
     from hydra import compose, initialize_config_dir
-
-    import transfer.live.config  # noqa: F401
     from omegaconf import OmegaConf
 
+    import transfer.live.config  # noqa: F401
+    from transfer.infra.tracking import tracker_from
     from transfer.live.session import _learning_setup
-    from transfer.tracking import tracker_from
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("live", ["experiment=lightbump_transfer", f"adviser={arm}", "tracking=none"])
@@ -43,8 +42,8 @@ def _setup(arm: str):
 
 
 def _frames(log: Path, repeat: int) -> bytes:
-    from transfer.logs import load_log
-    from transfer.logs.oi import encode_frames
+    from irobot.logs import load_log
+    from irobot.logs.oi import encode_frames
 
     table, _ = load_log(log, format="clemson_lightbump")
     data, _ = encode_frames(table, [46, 47, 48, 49, 50, 51])

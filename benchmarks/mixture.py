@@ -1,4 +1,4 @@
-"""The online combination (transfer.mixture.Hedge) per step: a constant rate against AdaHedge's adaptive one, side
+"""The online combination (gvf.mixture.Hedge) per step: a constant rate against AdaHedge's adaptive one, side
 by side, at the shapes of the light-bump bank arms (12 GVFs, gamma 7/8 and 31/32, instantaneous form):
   safe  2 members (scratch, with-bank), a weight per GVF, complete returns (horizon "return": 35 and 146 steps);
   bank  21 members (the advisers), one weight for all GVFs, each GVF's timescale (8 and 32 steps).
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from transfer.mixture import Hedge  # noqa: E402
+from gvf.mixture import Hedge  # noqa: E402
 
 GAMMA = np.array([7 / 8, 31 / 32] * 6)
 SHAPES = {"safe": dict(n_members=2, pools=np.arange(12), horizon="return", eta_fixed=30.0),

@@ -1,6 +1,6 @@
-# Primary config of `python -m sim.calibrate` (sim/calibrate/): fit the robot's simulator parameters to real robot
+# Primary config of `python -m transfer.calibrate` (transfer/sim2real/calibration/): fit the robot's simulator parameters to real robot
 # logs, each log's scene (wall distance) profiled out.
-#   python -m sim.calibrate experiment=lightbump_transfer real.path=A.txt,B.txt budget=49 seed=0 \
+#   python -m transfer.calibrate experiment=lightbump_transfer real.path=A.txt,B.txt budget=49 seed=0 \
 #       out=conf/sim/domain/calibrated_robot.yaml [objective=prediction]
 # The simulator (`sim`), the real-log mapping (`real`) and (objective=prediction) the questions, features and
 # advisers' learner come from the experiment; what is fitted from the `calibrate` group
@@ -28,9 +28,9 @@ hydra:
   job:
     chdir: false
   help:
-    app_name: sim.calibrate
+    app_name: transfer.sim2real.calibration
     header: |
-      sim.calibrate: fit the robot's simulator parameters (calibrate.params domain.*, with ranges) jointly to real
+      transfer.sim2real.calibration: fit the robot's simulator parameters (calibrate.params domain.*, with ranges) jointly to real
       robot logs by CMA-ES, each log's scene (calibrate.params arena.*: the wall distance) fitted per log for every
       robot candidate (a grid, then refinement).  Writes a robot domain usable as sim/domain=<name>, with its
       provenance in comments and the per-log scenes in scene_fit: (informational); each calibration is an MLflow run
@@ -60,7 +60,7 @@ hydra:
         tracking=sqlite|server|none, tracking.uri=sqlite:////tmp/x.db   MLflow store
         sim/arena=corner, sim/robot=..., sim.duration_s is set from the logs (or the objective's session)
       Example:
-        python -m sim.calibrate experiment=lightbump_transfer real.path=../shared/real/clemson-roomba-lightbump/LightBump_R3_wall_1.txt,../shared/real/clemson-roomba-lightbump/LightBump_R6_wall_1.txt budget=49 calibrate.popsize=8 seed=0 n_jobs=2 out=conf/sim/domain/my_robot.yaml
+        python -m transfer.calibrate experiment=lightbump_transfer real.path=../shared/real/clemson-roomba-lightbump/LightBump_R3_wall_1.txt,../shared/real/clemson-roomba-lightbump/LightBump_R6_wall_1.txt budget=49 calibrate.popsize=8 seed=0 n_jobs=2 out=conf/sim/domain/my_robot.yaml
         python -m transfer.app experiment=lightbump_transfer sim/domain=my_robot adviser=frozen real.path=...
     template: |
       ${hydra.help.header}

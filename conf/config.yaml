@@ -1,4 +1,4 @@
-# Primary config of `python -m transfer.app`.  Typed by transfer/config.py (base_config): unknown keys fail.
+# Primary config of `python -m transfer.app`.  Typed by transfer/config/schema.py (base_config): unknown keys fail.
 defaults:
   - base_config
   - learner: accumulating
@@ -21,7 +21,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
-  # The console shows each job's results, warnings and errors (transfer.console); its log file,
+  # The console shows each job's results, warnings and errors (transfer.infra.console); its log file,
   # <run folder>/<job>.log, every record (MLflow's INFO lines too, with the logger's name).
   job_logging:
     formatters:
@@ -32,7 +32,7 @@ hydra:
         format: "[%(asctime)s][%(name)s][%(levelname)s] %(message)s"
     filters:
       console:
-        (): transfer.console.JobConsole
+        (): transfer.infra.console.JobConsole
     handlers:
       console:
         filters: [console]
@@ -48,7 +48,7 @@ hydra:
         datefmt: "%H:%M:%S"
     filters:
       sweep:
-        (): transfer.console.SweepConsole
+        (): transfer.infra.console.SweepConsole
     handlers:
       console:
         filters: [sweep]

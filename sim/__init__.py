@@ -1,7 +1,7 @@
 """PyBullet simulator of the iRobot Create (Create 1) and Create 2 / Roomba 600.
 
 The simulator records *robot logs*: one row per Open Interface (OI) sensor packet, in the table defined once in
-:mod:`transfer.logs.schema`, so that simulated and real sessions are read by the same code.
+:mod:`irobot.logs.schema`, so that simulated and real sessions are read by the same code.
 
 Modules (data flows top to bottom):
 
@@ -19,22 +19,21 @@ Modules (data flows top to bottom):
 * :mod:`sim.record` / :mod:`sim.snapshot` -- the two Hydra apps (``python -m sim.record``, ``python -m sim.snapshot``),
   thin wrappers over :func:`sim.record.record` and :func:`sim.snapshot.snapshot`; :mod:`sim.cli` lets their command
   lines say ``robot=create2`` for ``sim/robot=create2``.
-* :mod:`sim.calibrate` -- real-to-sim: CMA-ES over named domain and scene parameters against real logs
-  (``python -m sim.calibrate``).
 * :mod:`sim.serve` -- a virtual Create behind a pseudo-terminal speaking the Open Interface
-  (``python -m sim.serve``); :mod:`sim.oi_commands` (the length of every OI command, an incremental command parser)
-  and :mod:`sim.oi_packets` (sensor frames and packet groups) are its protocol.
+  (``python -m sim.serve``); :mod:`irobot.oi.commands` (the length of every OI command, an incremental command parser)
+  and :mod:`irobot.oi.frames` (sensor frames and packet groups) are its protocol.
 
-Every PyBullet call passes ``physicsClientId``, so several simulations can run in one process.
+It imports :mod:`irobot` only (the real-to-sim calibration that fits it to real logs is
+:mod:`transfer.sim2real.calibration`, ``python -m transfer.calibrate``).  Every PyBullet call passes ``physicsClientId``, so several simulations can run in one process.
 """
+import os
+import sys
 
 
 def _load_pybullet_quietly() -> None:
     """PyBullet's C extension writes ``pybullet build time: ...`` to the process's stderr when it loads, a line in
     every job's console output: load it here once with file descriptor 2 pointed at /dev/null for the import only (an
     import error still raises, as an exception).  Later ``import pybullet`` statements find it loaded."""
-    import os
-    import sys
 
     if "pybullet" in sys.modules:
         return

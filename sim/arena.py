@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as p
 
-from .config import ArenaConfig, ConfigError, DomainConfig, StripConfig, apply_scene, strip_corners
+from sim.config import ArenaConfig, ConfigError, DomainConfig, StripConfig, apply_scene, strip_corners
 
 __all__ = ["Strip", "FloorLayout", "Obstacle", "ArenaLayout", "layout", "ArenaBodies", "spawn",
            "GROUP_WORLD"]

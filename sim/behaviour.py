@@ -5,7 +5,7 @@
 * ``spin_constant`` -- the protocol of the real Roomba light-bump logs: stand still ``still_s``, then spin with
   left ``left_mm_s`` and right ``right_mm_s`` (+50 / -50: clockwise).
 * ``wander`` -- drive forward, turn by random amounts, back off from a bump (or a cliff bit) and turn away: a
-  stochastic policy over the discrete actions of :mod:`transfer.policies` whose probabilities are known, so every
+  stochastic policy over the discrete actions of :mod:`gvf.policies` whose probabilities are known, so every
   packet logs the ``action`` taken and ``mu``, the probability it was drawn with (for off-policy learning).
 
 Open-loop behaviours give the whole command schedule up front (:meth:`Behaviour.schedule`), so the stepping loop
@@ -23,9 +23,8 @@ import math
 
 import numpy as np
 
-from transfer.policies import ACTIONS, BACKWARD, FORWARD, TURN_LEFT, TURN_RIGHT, wheel_commands
-
-from .config import BEHAVIOUR_CONFIGS, ConfigError, SpinConstantConfig, SpinRandomSpeedConfig, WanderConfig
+from irobot.actions import ACTIONS, BACKWARD, FORWARD, TURN_LEFT, TURN_RIGHT, wheel_commands
+from sim.config import BEHAVIOUR_CONFIGS, ConfigError, SpinConstantConfig, SpinRandomSpeedConfig, WanderConfig
 
 __all__ = ["Behaviour", "SpinRandomSpeed", "SpinConstant", "Wander", "make_behaviour", "BEHAVIOURS",
            "action_metadata"]
@@ -33,7 +32,7 @@ __all__ = ["Behaviour", "SpinRandomSpeed", "SpinConstant", "Wander", "make_behav
 
 class Behaviour:
     """Open loop: :meth:`schedule`.  Closed loop (``needs_feedback``): :meth:`act` draws a discrete action
-    (:data:`transfer.policies.ACTIONS`) each packet and says with which probability; :meth:`wheels` is its wheel
+    (:data:`gvf.policies.ACTIONS`) each packet and says with which probability; :meth:`wheels` is its wheel
     command; :meth:`interrupt` tells it that someone else acted."""
 
     needs_feedback = False

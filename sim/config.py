@@ -10,12 +10,19 @@ Units: metres, seconds, degrees in config (``*_deg``), wheel speeds in mm/s (as 
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
+from hydra import compose as hydra_compose
+from hydra import initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
+
+from irobot.paths import conf_dir
+from sim.cli import expand_group_aliases
 
 __all__ = [
     "ConfigError", "BaseConfig", "WheelsConfig", "CasterConfig", "EncoderConfig", "CliffSensorConfig",
@@ -28,7 +35,7 @@ __all__ = [
     "CONF_DIR", "ASSETS_DIR",
 ]
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+CONF_DIR = conf_dir()
 ASSETS_DIR = Path(__file__).resolve().parent / "assets"
 
 
@@ -231,7 +238,7 @@ class StripJitterConfig:
 
 @dataclass
 class SceneFitConfig:
-    """What a calibration (``sim.calibrate``) found of one scene setting: its value per real log, fitted as a nuisance
+    """What a calibration (``transfer.sim2real.calibration``) found of one scene setting: its value per real log, fitted as a nuisance
     parameter of that log, and the range of those values.  Informational: the arena does not apply it (a scene is
     per log; the robot domain is shared)."""
 
@@ -254,7 +261,7 @@ class DomainConfig:
     # dotted arena setting -> value: where the real scene differs from the modelled one (e.g. `walls.0.distance`,
     # `walls.1.bearing_deg`), applied by :func:`apply_scene` when the arena is laid out (as `layout_seed` is)
     scene: Dict[str, float] = field(default_factory=dict)
-    # dotted arena setting -> its per-log calibrated values and their range (written by sim.calibrate beside a robot
+    # dotted arena setting -> its per-log calibrated values and their range (written by transfer.sim2real.calibration beside a robot
     # domain); informational, NOT applied: a session that should use a fitted scene sets it itself
     scene_fit: Dict[str, SceneFitConfig] = field(default_factory=dict)
 
@@ -374,15 +381,12 @@ def load(node: DictConfig | dict | SimConfig) -> SimConfig:
 def from_overrides(*overrides: str, config_name: str = "record") -> SimConfig:
     """A validated :class:`SimConfig` from ``conf/<config_name>.yaml`` and command-line style overrides
     (``"robot=create2"``, ``"sim.domain.cliff.noise_std=5"``, ...)."""
-    from .cli import expand_group_aliases
 
     return load(compose(expand_group_aliases(list(overrides)), config_name=config_name).sim)
 
 
 def compose(overrides: list[str] | tuple[str, ...] = (), config_name: str = "record") -> DictConfig:
     """Compose a primary config of ``conf/`` in-process (tests, benchmarks, experiments)."""
-    from hydra import compose as hydra_compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
 
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
@@ -564,7 +568,6 @@ def apply_scene(arena: ArenaConfig, domain: DomainConfig) -> ArenaConfig:
     (``domain.scene_fit`` is not applied: it only records what a calibration found per log.)"""
     if not domain.scene:
         return arena
-    import copy
 
     out = copy.deepcopy(arena)
     for path in sorted(domain.scene):

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .config import DomainConfig, RobotConfig
+from sim.config import DomainConfig, RobotConfig
 
 __all__ = ["Odometry", "requested_drive", "STRAIGHT", "SPIN_CCW", "SPIN_CW"]
 

@@ -1,4 +1,4 @@
-"""Record a simulated session as a robot log (Parquet, the table of :mod:`transfer.logs.schema`).
+"""Record a simulated session as a robot log (Parquet, the table of :mod:`irobot.logs.schema`).
 
     python -m sim.record robot=create1 arena=tape_floor behaviour=spin_random_speed duration_s=1200 seed=0 out=PATH
     python -m sim.record arena=box_room behaviour=wander duration_s=60 out=PATH    # logs action and mu too
@@ -17,13 +17,13 @@ import hydra
 import pandas as pd
 from omegaconf import DictConfig
 
-from transfer.logs.schema import conform, write_parquet
-from transfer.provenance import git_commit
-
-from .behaviour import action_metadata
-from .cli import rewrite_argv
-from .config import SimConfig, load
-from .simulation import Simulation
+from irobot.logs.schema import conform, write_parquet
+from irobot.paths import conf_dir
+from irobot.provenance import git_commit
+from sim.behaviour import action_metadata
+from sim.cli import rewrite_argv
+from sim.config import SimConfig, load
+from sim.simulation import Simulation
 
 __all__ = ["record", "write_log", "metadata", "git_commit", "main"]
 
@@ -65,7 +65,7 @@ def write_log(df: pd.DataFrame, path: str | Path, cfg: SimConfig | DictConfig | 
     return write_parquet(df, path, metadata(sim_cfg, source_file=str(path), notes=notes))
 
 
-@hydra.main(config_path="../conf", config_name="record", version_base="1.3")
+@hydra.main(config_path=str(conf_dir()), config_name="record", version_base="1.3")
 def _hydra_main(cfg: DictConfig) -> None:
     sim_cfg = load(cfg.sim)
     df = record(sim_cfg, progress=cfg.progress)

@@ -17,8 +17,8 @@ import math
 import numpy as np
 import pybullet as p
 
-from .arena import ArenaBodies
-from .config import ASSETS_DIR, ConfigError, DomainConfig, RobotConfig
+from sim.arena import ArenaBodies
+from sim.config import ASSETS_DIR, ConfigError, DomainConfig, RobotConfig
 
 __all__ = ["Robot", "GROUP_ROBOT"]
 

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arena import ArenaBodies, ArenaLayout
-from .config import DomainConfig, ResponseConfig, RobotConfig
+from sim.arena import ArenaBodies, ArenaLayout
+from sim.config import DomainConfig, ResponseConfig, RobotConfig
 
 __all__ = ["RangeCurve", "SensorRig", "SensorModel", "quat_to_matrix", "OI_MAX"]
 

@@ -12,7 +12,7 @@ What it does (facts: shared/reference/create-robot-facts.md, Create 2 OI manual)
   Query List (149), Stream (148), Pause/Resume Stream (150), Stop (173: OI off, stream off) and Reset (7) on a
   Create 2; in Off mode (before Start, after Stop) only Start is heard; a Create 1 (``robot=create1``) has packets
   7-42 only and no Stop/Reset: those are refused and counted;
-* knows the data length of every OI command (:data:`sim.oi_commands.DATA_BYTES`), so those it does not act on
+* knows the data length of every OI command (:data:`irobot.oi.commands.DATA_BYTES`), so those it does not act on
   (LEDs, songs, digit LEDs, ...) are skipped whole; bytes that are no opcode are ignored and counted;
 * steps the simulation one packet (15 ms of simulated time) at a time with the wheel command in force; in Safe mode
   a cliff or wheel drop stops the wheels and drops to Passive (the robot's own protection);
@@ -49,11 +49,12 @@ import hydra
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from . import oi_commands as oc
-from . import oi_packets
-from .cli import rewrite_argv
-from .config import SimConfig, load
-from .simulation import Simulation
+from irobot.oi import commands as oc
+from irobot.oi import frames
+from irobot.paths import conf_dir
+from sim.cli import rewrite_argv
+from sim.config import SimConfig, load
+from sim.simulation import Simulation
 
 __all__ = ["VirtualCreate", "PtyServer", "FaultConfig", "main"]
 
@@ -82,8 +83,8 @@ class VirtualCreate:
         self.sim = sim
         self.create2 = sim.cfg.robot.name == "create2"
         # a Create 1 has packets 7-42 (groups 0-6) and no Stop / Reset (Create 2 only)
-        self.valid_ids = {i for i in (*oi_packets.PACKETS, *oi_packets.GROUPS)
-                          if self.create2 or max(oi_packets.expand([i])) <= 42}
+        self.valid_ids = {i for i in (*frames.PACKETS, *frames.GROUPS)
+                          if self.create2 or max(frames.expand([i])) <= 42}
         self.faults = faults or FaultConfig()
         self.rng = np.random.default_rng(seed)
         self.parser = oc.CommandParser()
@@ -155,7 +156,7 @@ class VirtualCreate:
                 self.drive_request = (int(np.clip(v, -500, 500)), int(r))
         elif op == oc.OP.STREAM:
             ids = list(cmd.data[1:])
-            if any(i not in self.valid_ids for i in ids) or oi_packets.data_length(ids) + len(ids) > 255:
+            if any(i not in self.valid_ids for i in ids) or frames.data_length(ids) + len(ids) > 255:
                 self.counts["refused"] += 1  # packet ids this robot lacks, or more than a frame holds
                 return b""
             self.stream_ids, self.paused = ids, False
@@ -169,7 +170,7 @@ class VirtualCreate:
             if self.silent:
                 return b""
             self.counts["answers"] += 1
-            return self._report(ids, oi_packets.response)
+            return self._report(ids, frames.response)
         return b""  # known command the simulator does not act on (LEDs, songs, ...): skipped whole
 
     def _drive_wheels(self, v: int, r: int) -> tuple[float, float]:
@@ -224,11 +225,11 @@ class VirtualCreate:
         f = self.faults
         n = self.counts["frames_sent"]
         if f.bump_after_frames is not None and f.bump_after_frames <= n < f.bump_after_frames + f.bump_frames:
-            data = self._report(self.stream_ids, oi_packets.frame, bump_left=True)
+            data = self._report(self.stream_ids, frames.frame, bump_left=True)
             self.counts["bump_frames_sent"] += 1
             self.bump_packets.append(self.packets)
             return "frame", data
-        data = self._report(self.stream_ids, oi_packets.frame)
+        data = self._report(self.stream_ids, frames.frame)
         sent = self.counts["frames_sent"] + self.counts["frames_corrupted"]
         if f.garbage_after_frames is not None and f.garbage_after_frames <= sent < f.garbage_after_frames + f.garbage_frames:
             self._corrupt_next = not self._corrupt_next
@@ -432,7 +433,7 @@ def serve(sim_cfg: SimConfig, realtime: bool = True, duration_s: float | None = 
     return out
 
 
-@hydra.main(config_path="../conf", config_name="serve", version_base="1.3")
+@hydra.main(config_path=str(conf_dir()), config_name="serve", version_base="1.3")
 def _hydra_main(cfg: DictConfig) -> None:
     faults = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(FaultConfig), cfg.faults))
     serve(load(cfg.sim), realtime=bool(cfg.realtime), duration_s=cfg.duration_s, faults=faults, stats=cfg.stats,

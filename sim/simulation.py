@@ -22,14 +22,13 @@ import pandas as pd
 import pybullet as p
 from tqdm.auto import tqdm
 
-from transfer.policies import check_actions, check_mu
-
-from . import arena as arena_mod
-from .behaviour import make_behaviour
-from .config import ConfigError, DomainConfig, SimConfig, load
-from .oi import Odometry, requested_drive
-from .robot import Robot
-from .sensors import SensorModel, SensorRig, quat_to_matrix
+from irobot.actions import check_actions, check_mu
+from sim import arena as arena_mod
+from sim.behaviour import make_behaviour
+from sim.config import ConfigError, DomainConfig, SimConfig, load
+from sim.oi import Odometry, requested_drive
+from sim.robot import Robot
+from sim.sensors import SensorModel, SensorRig, quat_to_matrix
 
 __all__ = ["Simulation", "randomize_domain", "CLIFF_COLUMNS", "LIGHT_BUMP_COLUMNS"]
 

@@ -22,9 +22,10 @@ import numpy as np  # noqa: E402
 import pybullet as p  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
-from .cli import rewrite_argv  # noqa: E402
-from .config import SimConfig, load  # noqa: E402
-from .simulation import Simulation  # noqa: E402
+from irobot.paths import conf_dir
+from sim.cli import rewrite_argv  # noqa: E402
+from sim.config import SimConfig, load  # noqa: E402
+from sim.simulation import Simulation  # noqa: E402
 
 __all__ = ["snapshot", "render_top", "main"]
 
@@ -117,7 +118,7 @@ def snapshot(cfg: SimConfig | DictConfig | dict, out: str | Path, width: int = 1
     return out
 
 
-@hydra.main(config_path="../conf", config_name="snapshot", version_base="1.3")
+@hydra.main(config_path=str(conf_dir()), config_name="snapshot", version_base="1.3")
 def _hydra_main(cfg: DictConfig) -> None:
     path = snapshot(cfg.sim, cfg.out, width=cfg.width, view_size=cfg.view_size, after_s=cfg.after_s)
     log.info("wrote %s", path)

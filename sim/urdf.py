@@ -16,7 +16,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from .config import ASSETS_DIR, CONF_DIR, RobotConfig, _structured
+from sim.config import ASSETS_DIR, CONF_DIR, RobotConfig, _structured
 
 __all__ = ["robot_urdf", "write_assets", "LINKS"]
 

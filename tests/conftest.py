@@ -9,7 +9,9 @@ CONF = ROOT / "conf"
 @pytest.fixture
 def compose():
     """Compose the real config tree with overrides (as `python -m transfer.app` would)."""
-    from hydra import compose as hydra_compose, initialize_config_dir
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
     import transfer.config  # noqa: F401  (registers the schema)
 
     def _compose(*overrides, config_name="config"):
@@ -39,7 +41,7 @@ def _fresh_stores_from_the_template(request, monkeypatch):
         return
     import shutil
 
-    import transfer.tracking as tracking
+    import transfer.infra.tracking as tracking
 
     template = request.getfixturevalue("mlflow_template")
     resolve = tracking.resolve_uri
@@ -66,7 +68,7 @@ def handmade_adviser():
     def make(cfg, folder, level: float = 1200.0):
         from omegaconf import OmegaConf
 
-        from transfer.advisers import Adviser
+        from gvf.advisers import Adviser
         from transfer.config import transfer_inputs
         from transfer.control.arm import control_topology
 

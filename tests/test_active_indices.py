@@ -3,9 +3,9 @@ checks, and a repeat left one of its scratch slots unset), and accept any order 
 import numpy as np
 import pytest
 
-from transfer.learners import AutostepHorde, Horde
-from transfer.learners.gtd import GTDHorde
-from transfer.learners.reference import PlainHorde
+from gvf.learners import AutostepHorde, Horde
+from gvf.learners.gtd import GTDHorde
+from gvf.learners.reference import PlainHorde
 
 LEARNERS = {"horde": Horde, "autostep": AutostepHorde, "gtd": GTDHorde}
 

@@ -4,10 +4,11 @@ import json
 import numpy as np
 import pytest
 
-from transfer.advisers import Adviser, AdviserError, load_adviser, log_adviser
-from transfer.features import FeatureSpec, SignalRange
-from transfer.learners import Horde, gamma_from_steps
-from transfer.tracking import Tracker
+from gvf.advisers import Adviser, AdviserError
+from gvf.features import FeatureSpec, SignalRange
+from gvf.learners import Horde, gamma_from_steps
+from transfer.infra.tracking import Tracker
+from transfer.sim2real.adviser_store import load_adviser, log_adviser
 
 
 @pytest.fixture

@@ -5,11 +5,10 @@ import subprocess
 import sys
 
 import pytest
+from conftest import ROOT
 from hydra.errors import ConfigCompositionException
 
 from transfer.experiments import run
-
-from conftest import ROOT
 
 
 def test_pulses_boosting_end_to_end(compose, tmp_path):
@@ -46,7 +45,7 @@ def test_unknown_key_and_wrong_type_fail_at_start_up(compose):
 def test_bad_timescale_stops_before_learning(compose, tmp_path):
     cfg = compose("tracking=none", "progress=false", "pulses.steps=500",
                   "topology.layers.0.groups.0.timescales=[2,0.5]")
-    from transfer.topology import TopologyError
+    from gvf.topology import TopologyError
     with pytest.raises(TopologyError, match="layer 'primary_s1' group 'primary_s1': timescale 0.5 steps is < 1 step"):
         run(cfg, tmp_path)
     assert not (tmp_path / "summary.json").exists()

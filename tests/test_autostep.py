@@ -3,9 +3,9 @@ prediction problem whose answer is known in closed form."""
 import numpy as np
 import pytest
 
-from transfer.learners import DivergenceError, Horde, make_learner
-from transfer.learners.autostep import DEFAULT_META_RATE, AutostepHorde
-from transfer.learners.reference import PlainAutostepHorde
+from gvf.learners import DivergenceError, Horde, make_learner
+from gvf.learners.autostep import DEFAULT_META_RATE, AutostepHorde
+from gvf.learners.reference import PlainAutostepHorde
 
 FORMS = ["cumulative", "instantaneous"]
 
@@ -189,7 +189,7 @@ def test_make_learner():
 
 
 def test_float32_tracks_float64_and_load_learner(tmp_path):
-    from transfer.learners import load_learner
+    from gvf.learners import load_learner
 
     rng = np.random.default_rng(11)
     nf, T = 30, 1500

@@ -4,14 +4,14 @@ import copy
 
 import numpy as np
 import pytest
-
 from conftest import ROOT
+
 from transfer.config import adviser_plan, transfer_inputs
 from transfer.experiments.common import evaluate
 from transfer.experiments.transfer import load_real
+from transfer.infra.tracking import Tracker
 from transfer.sim2real import arm_topology, obtain_advisers, question_table
 from transfer.sim2real.bank import apply_hypothesis, hypotheses
-from transfer.tracking import Tracker
 
 CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
 OFF = Tracker("sqlite:///unused.db", "t", enabled=False)
@@ -154,7 +154,7 @@ def test_safe_arm_with_a_bank_of_the_wrong_scene(compose, tmp_path):
 
 
 def _assert_safe(cfg, inputs, plan, table, ranges, advisers, base, name):
-    from transfer.arms import get_arm
+    from transfer.sim2real.arms import get_arm
 
     safe, _ = _auc(cfg, arm_topology(inputs, list(table), ranges, advisers, plan.bank), table)
     bank_in = copy.copy(inputs)

@@ -9,14 +9,13 @@ import sys
 
 import pytest
 import yaml
+from conftest import ROOT
 from mlflow.tracking import MlflowClient
 
-from transfer import dashboard
-from transfer.arms import get_arm
 from transfer.experiments.common import _stem_prefix, run_params
-from transfer.tracking import KIND_TAG, MODEL_TRAINING, NOTE_TAG, Tracker, flatten
-
-from conftest import ROOT
+from transfer.infra import dashboard
+from transfer.infra.tracking import KIND_TAG, MODEL_TRAINING, NOTE_TAG, Tracker, flatten
+from transfer.sim2real.arms import get_arm
 
 SWEEP = "dash"
 GVFS = ["cliff_right_signal_4", "cliff_right_signal_30", "cliff_right_4", "cliff_right_30", "wall_signal_4",
@@ -210,7 +209,7 @@ def test_a_concurrent_experiment_tag_insert_is_retried_as_an_update():
     The tag exists by then, and setting it again updates it: the job goes on."""
     from mlflow.exceptions import RestException
 
-    from transfer.tracking import _set_experiment_tag
+    from transfer.infra.tracking import _set_experiment_tag
 
     calls = []
 

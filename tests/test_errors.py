@@ -5,11 +5,10 @@ import subprocess
 import sys
 
 import pytest
+from conftest import ROOT
 
 from transfer.app import precheck
 from transfer.config import ConfigError, check_inputs, check_schema, unknown_key_message
-
-from conftest import ROOT
 
 LEARNER_KEYS = "algorithm, alpha, beta, dtype, form, lam, meta_rate, step_size, tau, trace"
 
@@ -90,7 +89,7 @@ def test_the_two_mistakes_get_one_line_each_and_nothing_runs(tmp_path):
     full = _app("experiment=create_transfer", "real.path=real_logs/nope.parquet", f"paths.root={tmp_path}",
                 env={"HYDRA_FULL_ERROR": "1"})
     assert full.returncode == 1 and "Traceback (most recent call last)" in full.stderr
-    assert "transfer.config.ConfigError: real.path: no such file" in full.stderr
+    assert "transfer.config.schema.ConfigError: real.path: no such file" in full.stderr
 
 
 def test_in_a_sweep_the_failing_job_is_named_and_the_message_comes_once_at_the_end(tmp_path):

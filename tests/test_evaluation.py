@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
 
-from transfer.evaluation import (ideal_prediction, learning_curve, nrmse, steps_to_within, summarize_curve,
-                                 valid_mask)
+from gvf.evaluation import ideal_prediction, learning_curve, nrmse, steps_to_within, summarize_curve, valid_mask
 
 
 @pytest.mark.parametrize("form", ["cumulative", "instantaneous"])
@@ -53,7 +52,7 @@ def test_learning_curve_windows_by_plain_loop():
 
 
 def test_steps_to_within_and_summary():
-    from transfer.evaluation import LearningCurve
+    from gvf.evaluation import LearningCurve
     y = np.array([1.0, 0.5, 0.3, 0.21, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2])
     lc = LearningCurve(steps=np.arange(1, 11) * 100 - 1, rmse=y, nrmse=y, scale=1.0)
     # final = 0.2; within 10 % from the 4th window on (0.21 <= 0.22), which starts at step 300

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
-
 from test_tiles import brute_force_tiles  # the tile coder's formula in plain Python, exact arithmetic
-from transfer.features import FeatureSpec, MissingSignalError, SignalRange, TileCoder
+
+from gvf.features import FeatureSpec, MissingSignalError, SignalRange, TileCoder
 
 
 def _table(T=60, seed=0):

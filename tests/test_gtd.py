@@ -7,8 +7,8 @@ import copy
 import numpy as np
 import pytest
 
-from transfer.learners import DivergenceError, GTDHorde, Horde, load_learner, make_learner
-from transfer.learners.reference import PlainGTDHorde
+from gvf.learners import DivergenceError, GTDHorde, Horde, load_learner, make_learner
+from gvf.learners.reference import PlainGTDHorde
 
 FORMS = ["cumulative", "instantaneous"]
 
@@ -237,7 +237,7 @@ def test_expected_gtd_update_is_stable_for_the_default_beta():
     (theta, w) + const with B = gamma Phi^T P_pi^T D_mu N^-1 Phi and eta = beta / alpha (Sutton et al. 2009; Maei
     2011): unstable for eta = 0.1 (beta = 0.01 at alpha = 0.1), stable from eta = 1/4, fastest near eta = 1/2: the
     reason for DEFAULT_BETA = 0.05 (at the default alpha 0.1)."""
-    from transfer.learners.gtd import DEFAULT_BETA
+    from gvf.learners.gtd import DEFAULT_BETA
 
     A, _, C, Phi, P_pi, d = _cx_matrices(0.0)
     B = CX_GAMMA * Phi.T @ P_pi.T @ np.diag(d / Phi.sum(axis=1)) @ Phi
@@ -409,7 +409,7 @@ def test_bad_inputs_are_refused_with_clear_errors():
 
 
 def test_make_learner_and_topology_select_gtd():
-    from transfer.topology import FeatureSignal, FeaturesDef, GroupDef, LayerDef, LearnerDef, Topology
+    from gvf.topology import FeaturesDef, FeatureSignal, GroupDef, LayerDef, LearnerDef, Topology
 
     kw = dict(lam=0.9, alpha=0.1, trace="accumulating", form="cumulative")
     g = make_learner(10, np.array([0.5, 0.8]), algorithm="gtd", beta=0.02, policies=["p", "q"], **kw)

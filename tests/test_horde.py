@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from transfer.learners import DivergenceError, Horde, gamma_from_steps
-from transfer.learners.reference import PlainHorde
+from gvf.learners import DivergenceError, Horde, gamma_from_steps
+from gvf.learners.reference import PlainHorde
 
 TRACES = ["accumulating", "replacing", "true_online"]
 FORMS = ["cumulative", "instantaneous"]

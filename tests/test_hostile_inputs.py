@@ -1,7 +1,7 @@
 """Hostile inputs (issue 6, section 5): one table, one row per input a user could plausibly point the framework at.
 
 Each row names the input, builds it in ``tmp_path``, feeds it to the public entry point a user would call
-(``transfer.logs.load_log``, ``transfer.advisers.load_adviser``, ``Adviser.check_signals``, ``transfer.topology.Topology``,
+(``transfer.logs.load_log``, ``transfer.sim2real.adviser_store.load_adviser``, ``Adviser.check_signals``, ``gvf.topology.Topology``,
 Hydra's compose of the real config tree, the app's ``transfer.experiments.run``) and states the exact outcome: the
 exception type (exactly that type, not a subclass) and a regex of its message -- ``<tmp>`` stands for the test's
 ``tmp_path``, so a row checks that the message names the file -- plus, where the library wraps an error, the type and
@@ -23,18 +23,19 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from conftest import ROOT
 from hydra.errors import ConfigCompositionException, MissingConfigException
+from logs.logs_tables import random_table
 from omegaconf.errors import ConfigAttributeError, ValidationError
 
-from conftest import ROOT
-from logs.logs_tables import random_table
-from transfer.advisers import Adviser, AdviserError, load_adviser
-from transfer.features import FeatureSpec, MissingSignalError, SignalRange
+from gvf.advisers import Adviser, AdviserError
+from gvf.features import FeatureSpec, MissingSignalError, SignalRange
+from gvf.learners import Horde, gamma_from_steps
+from gvf.topology import FeaturesDef, FeatureSignal, GroupDef, LayerDef, Topology, TopologyError
+from irobot.logs import LogFormatError, load_log, save_log
+from irobot.logs.derive import wrap_counter
 from transfer.config import ConfigError
-from transfer.learners import Horde, gamma_from_steps
-from transfer.logs import LogFormatError, load_log, save_log
-from transfer.logs.derive import wrap_counter
-from transfer.topology import FeatureSignal, FeaturesDef, GroupDef, LayerDef, Topology, TopologyError
+from transfer.sim2real.adviser_store import load_adviser
 
 SHIPPED = ROOT / "real_logs" / "create1_spin_reality.parquet"
 #: the mappings in conf/real and the learner options in conf/learner, as the messages list them

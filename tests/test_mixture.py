@@ -1,9 +1,9 @@
-"""The online combination (transfer.mixture.Hedge) against a plain loop written from its equations, and against the
+"""The online combination (gvf.mixture.Hedge) against a plain loop written from its equations, and against the
 exp-concave regret bound of the exponentially weighted average forecaster (a theorem, not the code's output)."""
 import numpy as np
 import pytest
 
-from transfer.mixture import Hedge
+from gvf.mixture import Hedge
 
 
 def plain_hedge(Y, C, gamma, form, pools, eta, prior, horizon, half_life, scale):

@@ -5,10 +5,9 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 from transfer.experiments import run
-
-from conftest import ROOT
 
 CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
 
@@ -26,7 +25,7 @@ def test_nested_loo_sweep_never_lets_a_log_into_its_own_score(compose, tmp_path,
     whose calibration never read A."""
     from mlflow.tracking import MlflowClient
 
-    import sim.calibrate as cal
+    import transfer.sim2real.calibration.cache as cal
     from transfer.report import report
 
     logs = sorted(CLEMSON.glob("*.txt"))[:3]

@@ -3,9 +3,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from transfer.logs.schema import FIELDS
-from transfer.policies import (ACTIONS, POLICY_DIR, PolicyError, action_code, known_policies, load_policy,
-                               policy_from_mapping, rho, rho_of_log, wheel_commands)
+from gvf.policies import POLICY_DIR, PolicyError, known_policies, load_policy, policy_from_mapping, rho, rho_of_log
+from irobot.actions import ACTIONS, ActionError, action_code, wheel_commands
+from irobot.logs.schema import FIELDS
 
 
 def test_action_set_and_wheel_table():
@@ -16,7 +16,7 @@ def test_action_set_and_wheel_table():
                                   [[200, 200], [-100, -100], [-150, 150], [150, -150], [0, 0]])
     with pytest.raises(ValueError, match="^backward_mm_s: expected < 0"):
         wheel_commands(200, 100, 150)
-    with pytest.raises(PolicyError, match="unknown action 'fly'"):
+    with pytest.raises(ActionError, match="unknown action 'fly'"):
         action_code("fly")
 
 

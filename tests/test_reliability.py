@@ -5,9 +5,8 @@ import signal
 import subprocess
 import time
 
-from mlflow.tracking import MlflowClient
-
 from conftest import ROOT
+from mlflow.tracking import MlflowClient
 from test_scaleout import PY, _sweep
 
 

@@ -1,15 +1,14 @@
 """The comparison report on small MLflow stores made here, against hand computations written as plain loops."""
-import json
 import itertools
+import json
 import re
 
 import numpy as np
 import pytest
 from scipy import stats as st
 
-from transfer import stats
-from transfer.report import report
-from transfer.tracking import Tracker, sweep_tag
+from transfer.infra.tracking import Tracker, sweep_tag
+from transfer.report import report, stats
 
 ALPHAS = (0.1, 0.3, 1.0)
 LOGS = ("L1", "L2", "L3")

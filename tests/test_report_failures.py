@@ -11,9 +11,9 @@ import re
 import numpy as np
 import pytest
 
-from transfer import stats
-from transfer.report import REPORT_JSON_KEYS, _best_table, main, report
-from transfer.tracking import Tracker, sweep_tag
+from transfer.infra.tracking import Tracker, sweep_tag
+from transfer.report import REPORT_JSON_KEYS, main, report, stats
+from transfer.report.render import _best_table
 
 ALPHAS = (0.1, 0.3, 1.0)
 LOGS = ("L1", "L2", "L3")

@@ -9,9 +9,9 @@ import json
 import numpy as np
 import pytest
 from mlflow.tracking import MlflowClient
+from test_report_failures import _run, client  # noqa: F401  (the store fixture)
 
 from transfer.report import report
-from test_report_failures import _run, client  # noqa: F401  (the store fixture)
 
 LOGS = ("L1", "L2", "L3")
 ALPHAS = (0.1, 1.0)

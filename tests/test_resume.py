@@ -5,11 +5,10 @@ import shutil
 
 import pandas as pd
 import pytest
+from conftest import ROOT
 
 from transfer.experiments import run
-from transfer.tracking import Tracker
-
-from conftest import ROOT
+from transfer.infra.tracking import Tracker
 
 SHIPPED = ROOT / "real_logs" / "create1_spin_reality.parquet"
 
@@ -43,8 +42,8 @@ def test_a_rewritten_log_or_new_code_runs_again(compose, tmp_path, caplog, monke
     run(_job(compose, tmp_path, log, "first"), tmp_path / "d")
     assert _resumed(tmp_path / "d")
     # a code fix: another code version
-    import transfer.resume
-    monkeypatch.setattr(transfer.resume, "code_version", lambda: "fixed+000000000000")
+    import transfer.infra.resume
+    monkeypatch.setattr(transfer.infra.resume, "code_version", lambda: "fixed+000000000000")
     caplog.clear()
     run(_job(compose, tmp_path, log, "first"), tmp_path / "e")
     assert not _resumed(tmp_path / "e")
@@ -57,7 +56,7 @@ def test_sweep_membership_is_exact(compose, tmp_path):
 
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     tr = Tracker(uri, "x", str(tmp_path / "art"))
-    from transfer.tracking import sweep_tag
+    from transfer.infra.tracking import sweep_tag
     for sweep, log in (("a_b", "L1"), ("axb", "L2")):
         with tr.run(sweep, {"stage": "real", "arm": "none", "real_log": log, sweep_tag(sweep): "1"}) as r:
             r.log_metrics({"auc_nrmse/g": 1.0})

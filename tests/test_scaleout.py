@@ -9,9 +9,8 @@ import time
 import urllib.request
 
 import pytest
-from mlflow.tracking import MlflowClient
-
 from conftest import ROOT
+from mlflow.tracking import MlflowClient
 
 PY = sys.executable
 STEPS, WINDOW = 1200, 200

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import copy
 import math
-
-import numpy as np
 from pathlib import Path
 
+import numpy as np
 import pytest
 from omegaconf import OmegaConf
 

@@ -47,7 +47,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-
 from conftest import ROOT
 
 SHIPPED = ROOT / "real_logs" / "create1_spin_reality.parquet"
@@ -114,7 +113,7 @@ def _breakdown() -> dict:
 
 def _tiled_log(path: Path) -> tuple[int, float]:
     """Write the shipped log tiled TILES times (t shifted by one log length + one median step); rows, duration."""
-    from transfer.logs import load_log, save_log
+    from irobot.logs import load_log, save_log
 
     base, report = load_log(SHIPPED)
     t = base["t"].to_numpy(dtype=np.float64)
@@ -210,7 +209,7 @@ def test_growth_slope_bounds():
 def test_run_callback_every_steps():
     """The measuring hook of ``Topology.run`` (fast; part of ``make test``): called at t = 0, every, 2 every, ... < T - 1,
     before the step's update, and the learning is the same with or without it."""
-    from transfer.topology import FeatureSignal, FeaturesDef, GroupDef, LayerDef, Topology
+    from gvf.topology import FeaturesDef, FeatureSignal, GroupDef, LayerDef, Topology
 
     t = np.arange(250)
     table = {"s1": (t % 20 < 6).astype(float), "s2": ((t - 3) % 20 < 6).astype(float)}
@@ -248,7 +247,7 @@ def _no_transparent_huge_pages() -> None:
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="needs /proc/self/statm (Linux)")
 def test_soak_two_hours_through_the_frozen_transfer_topology(compose, tmp_path):
-    from transfer.evaluation import ideal_prediction, valid_mask
+    from gvf.evaluation import ideal_prediction, valid_mask
     from transfer.config import adviser_plan, transfer_inputs
     from transfer.experiments.common import tracker_for
     from transfer.experiments.transfer import load_real

@@ -4,9 +4,10 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
-from transfer.features import TileCoder, asymmetric_offsets
+from gvf.features import TileCoder, asymmetric_offsets
 
 
 def brute_force_tiles(x, low, high, tiles, tilings: int) -> list[int]:

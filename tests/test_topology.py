@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from transfer.features import FeatureSpec, SignalRange
-from transfer.learners import Horde, gamma_from_steps
-from transfer.topology import FeatureSignal, FeaturesDef, GroupDef, LayerDef, LearnerDef, Topology, TopologyError
+from gvf.features import FeatureSpec, SignalRange
+from gvf.learners import Horde, gamma_from_steps
+from gvf.topology import FeaturesDef, FeatureSignal, GroupDef, LayerDef, LearnerDef, Topology, TopologyError
 
 
 def _pulses(T=600):
@@ -118,7 +118,7 @@ def test_gammas_instead_of_steps():
 
 @pytest.mark.parametrize("history,chunk", [(0, 7), (1, 10), (6, 7), (9, 4096)])
 def test_offline_rows_in_chunks_equal_the_whole_table(history, chunk):
-    from transfer.topology import _OfflineRows
+    from gvf.topology import _OfflineRows
     rng = np.random.default_rng(history)
 
     def spec():

@@ -4,14 +4,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from transfer.config import adviser_plan, transfer_inputs
 from transfer.experiments import run
 from transfer.experiments.transfer import load_real
+from transfer.infra.tracking import Tracker, sweep_filter
 from transfer.sim2real import arm_topology, obtain_advisers, question_table, run_variants
-from transfer.tracking import Tracker, sweep_filter
-
-from conftest import ROOT
 
 CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
 
@@ -111,7 +110,7 @@ def test_ensemble_members_differ_and_each_feeds_the_real_gvfs(compose, tmp_path)
 @pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
 def test_loo_calibration_never_reads_the_scored_log(compose, tmp_path, monkeypatch):
     """transfer.calibration.mode=loo: the adviser's simulator is calibrated on the pool's other logs only."""
-    import sim.calibrate as cal
+    import transfer.sim2real.calibration.cache as cal
     from transfer.sim2real import calibrate_sim, simulate_sessions
 
     logs = sorted(CLEMSON.glob("*.txt"))[:3]
@@ -149,6 +148,7 @@ def test_prior_arm_starts_as_the_adviser_and_learns_its_weight(compose, tmp_path
 
 def test_the_seed_varies_the_advisers_session_as_configured(compose):
     from omegaconf import OmegaConf
+
     from transfer.sim2real import vary_session
 
     cfg = compose("experiment=lightbump_transfer", "adviser=frozen")

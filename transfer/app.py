@@ -15,25 +15,31 @@ from __future__ import annotations
 import os
 
 # MLflow configures its own console handler on import; without it its INFO lines reach the job's log file only
-# (transfer.console), its warnings the console too.
+# (transfer.infra.console), its warnings the console too.
 os.environ.setdefault("MLFLOW_CONFIGURE_LOGGING", "false")
 
+import argparse  # noqa: E402
 import logging  # noqa: E402
 import signal  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import hydra  # noqa: E402
+from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig  # noqa: E402
+from hydra.core.override_parser.overrides_parser import OverridesParser  # noqa: E402
 from hydra.errors import CompactHydraException  # noqa: E402
+from hydra.types import RunMode  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
+from omegaconf import DictConfig as DC
 
-from . import config as _config  # noqa: E402  (registers the structured config schema)
-from .experiments import run  # noqa: E402
-from .logs.schema import LogFormatError  # noqa: E402
-from .topology import TopologyError  # noqa: E402
+from gvf.topology import TopologyError  # noqa: E402
+from irobot.logs.schema import LogFormatError  # noqa: E402
+from irobot.paths import conf_dir  # noqa: E402
+from transfer import config as _config  # noqa: E402  (registers the structured config schema)
+from transfer.experiments import run  # noqa: E402
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = conf_dir()
 #: Errors that are the user's input, not the code's: reported by their message alone.
 USER_ERRORS = (_config.ConfigError, LogFormatError, TopologyError)
 
@@ -46,15 +52,13 @@ def _terminate(signum, frame):  # SIGTERM (a scheduler's kill): unwind, so open 
     raise SystemExit(128 + signum)
 
 
-@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+@hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     signal.signal(signal.SIGTERM, _terminate)
     log = logging.getLogger("transfer.app")
     try:
         metrics = run(cfg, Path(HydraConfig.get().runtime.output_dir))
     except USER_ERRORS as e:
-        from hydra.types import RunMode
-
         if os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise
         if HydraConfig.get().mode == RunMode.MULTIRUN:  # the sweep goes on; Hydra repeats the message at its end
@@ -70,16 +74,29 @@ def main(cfg: DictConfig) -> float | None:
     return head[0] if head else None
 
 
+def _hydra_arguments() -> argparse.ArgumentParser:
+    """The part of Hydra's command line that :func:`precheck` reads: the overrides and ``--config-name``.  Hydra's
+    public API has no parser of its command line (``hydra._internal.utils.get_args_parser`` is private), so its
+    flags that take a value are declared here, so that a value is never read as an override; any other flag is left
+    to Hydra (``parse_known_args``)."""
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("overrides", nargs="*")
+    p.add_argument("--config-name", "-cn")
+    for flags in (("--config-path", "-cp"), ("--config-dir", "-cd"), ("--cfg", "-c"), ("--package", "-p"),
+                  ("--experimental-rerun",)):
+        p.add_argument(*flags)
+    p.add_argument("--info", "-i", nargs="?", const="all",
+                   choices=["all", "config", "defaults", "defaults-tree", "plugins", "searchpath"])
+    return p
+
+
 def precheck(argv: list[str]) -> str | None:
     """The message for the first override of the command line ``argv`` that names an unknown key (``None``: none
     does, or the command line is Hydra's to judge).  Keys of the typed schema are judged by it
     (``transfer.config.unknown_key_message``), also those given with ``+``; keys inside the nodes it leaves open
     (``sim``, ``real`` ...) against the config composed with the command line's config-group choices."""
     try:
-        from hydra._internal.utils import get_args_parser
-        from hydra.core.override_parser.overrides_parser import OverridesParser
-
-        args, _ = get_args_parser().parse_known_args(argv)
+        args, _ = _hydra_arguments().parse_known_args(argv)
         overrides = OverridesParser.create().parse_overrides(args.overrides)
     except (Exception, SystemExit):  # Hydra reports a malformed command line itself
         return None
@@ -97,14 +114,12 @@ def precheck(argv: list[str]) -> str | None:
             return msg
         if not (o.is_add() or o.is_force_add()):
             free.append(key)
-    free = [k for k in free if _config._schema_node(k.split("."))[2]]
+    free = [k for k in free if _config.schema_node(k.split("."))[2]]
     return _composed_check(free, groups, args.config_name or "config") if free else None
 
 
 def _composed_check(keys: list[str], groups: list[str], config_name: str) -> str | None:
     """:func:`transfer.config.key_message` for the first of ``keys`` missing in the composed config."""
-    from hydra import compose, initialize_config_dir
-    from omegaconf import DictConfig as DC
 
     try:
         with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):

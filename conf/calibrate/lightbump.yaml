@@ -1,11 +1,11 @@
-# What `python -m sim.calibrate` fits for the light-bump setting (experiment=lightbump_transfer), how each log's scene
+# What `python -m transfer.calibrate` fits for the light-bump setting (experiment=lightbump_transfer), how each log's scene
 # is searched, and (the `objective` group, conf/calibrate/objective/) how a simulation is scored against the real logs.
 #
 # params: dotted paths into the composed `sim` node -> [low, high] or [low, high, log] (searched on a log scale).
 #   domain.*  ROBOT settings (sim/config.py DomainConfig), one value for every calibration log, fitted by CMA-ES; a
 #             missing per-sensor entry is the default (gain 1, offset 0, bearing 0); every nominal value must lie
 #             inside its range (the search starts there);
-#   arena.*   SCENE settings, fitted PER LOG for every robot candidate (sim/calibrate/scene.py: a grid over the range,
+#   arena.*   SCENE settings, fitted PER LOG for every robot candidate (transfer/sim2real/calibration/scene.py: a grid over the range,
 #             then refinement); written to the output domain's `scene_fit:` (informational), not to `scene:`.
 defaults:
   - objective: statistics   # objective=prediction (or calibrate/objective=prediction) for the adviser's zero-shot NRMSE
@@ -51,7 +51,7 @@ params:
   domain.light_bump.noise_std: [0.0, 30.0]
   domain.light_bump.noise_rel: [0.0, 0.3]
 
-scene_search:           # each log's scene, per robot candidate (sim/calibrate/scene.py)
+scene_search:           # each log's scene, per robot candidate (transfer/sim2real/calibration/scene.py)
   grid: 5               # points per scene parameter over its range (0.175, 0.225, ..., 0.375 m)
   refine: 2             # levels of refinement around each log's best point: resolution (range / (grid - 1)) / 2^refine
 

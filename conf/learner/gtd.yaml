@@ -1,4 +1,4 @@
-# Off-policy GVFs: GTD(lambda) with importance sampling (Maei 2011; TDC at lam = 0), transfer/learners/gtd.py.
+# Off-policy GVFs: GTD(lambda) with importance sampling (Maei 2011; TDC at lam = 0), gvf/learners/gtd.py.
 # Accumulating traces and fixed step sizes only; alpha and beta (the secondary weights' step size) are both
 # normalised by ||phi||_0.  Until the experiments pass rho = pi/mu, every update is on-policy (rho = 1).
 trace: accumulating

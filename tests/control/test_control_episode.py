@@ -17,16 +17,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from gvf.topology import FeaturesDef, FeatureSignal, LayerDef, LearnerDef, Topology
+from irobot.actions import BACKWARD, FORWARD
 from sim.config import load
 from sim.simulation import Simulation
+from transfer.control.arm import learning_columns
 from transfer.control.episode import forward_counterfactual, run_episode
 from transfer.control.loop import BY_REFLEX, ControlLoop, ReplayMismatch
 from transfer.control.metrics import firing_table, onsets
 from transfer.control.reflex import Reflex, ReflexDef
-from transfer.policies import BACKWARD, FORWARD
 from transfer.sim2real.questions import Question, question_groups
-from transfer.control.arm import learning_columns
-from transfer.topology import FeatureSignal, FeaturesDef, LayerDef, LearnerDef, Topology
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 CENTRE = ["light_bump_center_left_signal", "light_bump_center_right_signal"]

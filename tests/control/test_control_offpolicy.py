@@ -1,20 +1,20 @@
 """Off-policy GVFs wired in: a question names its target policy, the learning table carries rho = pi / mu, the topology
 passes rho per GVF to GTD(lambda), and what cannot be right is refused (a TD learner on an off-policy question, an
 off-policy question on a log without mu, a mixture of off-policy GVFs).  References are written differently: the
-plain dense GTD(lambda) loop of transfer.learners.reference fed rho computed by hand from the action codes."""
+plain dense GTD(lambda) loop of gvf.learners.reference fed rho computed by hand from the action codes."""
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from transfer.features import FeatureSpec, SignalRange
-from transfer.learners.reference import PlainGTDHorde
-from transfer.logs.schema import LogFormatError
-from transfer.policies import BACKWARD, FORWARD, TURN_LEFT, PolicyError
+from gvf.features import FeatureSpec, SignalRange
+from gvf.learners.reference import PlainGTDHorde
+from gvf.policies import PolicyError
+from gvf.topology import FeaturesDef, FeatureSignal, GroupDef, LayerDef, LearnerDef, MixtureDef, Topology, TopologyError
+from irobot.actions import BACKWARD, FORWARD, TURN_LEFT
+from irobot.logs.schema import LogFormatError
 from transfer.sim2real.questions import Question, QuestionRow, question_groups, question_table, rho_column
-from transfer.topology import (FeatureSignal, FeaturesDef, GroupDef, LayerDef, LearnerDef, MixtureDef, Topology,
-                               TopologyError)
 
 GTD = LearnerDef(algorithm="gtd", lam=0.8, alpha=0.2, beta=0.05, form="instantaneous")
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from irobot.actions import BACKWARD, STOP, TURN_LEFT, TURN_RIGHT
 from transfer.control.reflex import Reflex, ReflexDef, ReflexError
-from transfer.policies import BACKWARD, STOP, TURN_LEFT, TURN_RIGHT
 
 DT = 0.015
 RDEF = ReflexDef(name="bump", predictions=["bump_fwd_33"], threshold=0.5, stop_s=0.03, backup_s=0.3, turn_s=0.45)

@@ -4,7 +4,6 @@ from __future__ import annotations
 import os
 
 import pytest
-
 from live_helpers import ROOT, VirtualCreate
 
 

@@ -68,9 +68,9 @@ def replay(cfg, capture: Path) -> tuple[list, np.ndarray]:
     """The offline real stage's learning on the capture (what `transfer.app real=oi_stream real.path=...` runs)."""
     from omegaconf import OmegaConf
 
+    from irobot.logs import load_log
     from transfer.config import adviser_plan, transfer_inputs
     from transfer.experiments.common import tracker_for
-    from transfer.logs import load_log
     from transfer.sim2real import arm_topology, obtain_advisers, question_table
 
     mapping = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "real" / "oi_stream.yaml"))

@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-
 from live_helpers import STOP_TAIL, commands_tail, run_status
+
 from transfer.live.control import decisions_path
 from transfer.live.session import predictions_path, run_session
+
 
 def _replay(cfg, capture: Path):
     from omegaconf import OmegaConf
@@ -77,7 +78,7 @@ def test_live_reflex_reaches_the_robot_and_replays_to_the_same_decisions(virtual
     assert live.shape == Y.shape
     np.testing.assert_allclose(Y, live, rtol=0, atol=1e-12)
     # the robot had not closed a bumper when the reflex first fired, nor for the next second: it kept off the wall
-    from transfer.logs import load_log
+    from irobot.logs import load_log
 
     log_table, _ = load_log(s["capture"], format="oi")
     bump = (log_table["bump_left"] | log_table["bump_right"]).to_numpy()

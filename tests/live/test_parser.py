@@ -5,9 +5,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sim import oi_packets
+from irobot.logs.oi import decode_frames, scan_frames
+from irobot.oi import frames
 from transfer.live.parser import StreamParser
-from transfer.logs.oi import decode_frames, scan_frames
 
 
 def _capture(seed: int, n: int = 400, ids=(7, 43, 44, 46, 47)) -> bytes:
@@ -19,7 +19,7 @@ def _capture(seed: int, n: int = 400, ids=(7, 43, 44, 46, 47)) -> bytes:
         enc += int(rng.integers(200, 900))  # wraps 16 bits many times
         row = {"left_encoder_counts": enc, "right_encoder_counts": -enc, "bump_left": bool(k % 7 == 0),
                "light_bump_left_signal": int(rng.integers(0, 4096)), "light_bump_front_left_signal": k % 4096}
-        f = bytearray(oi_packets.frame(ids, row))
+        f = bytearray(frames.frame(ids, row))
         r = rng.random()
         if r < 0.05:
             out += rng.integers(0, 256, int(rng.integers(1, 40)), dtype=np.uint8).tobytes()
@@ -64,7 +64,7 @@ def test_incremental_frames_equal_the_offline_parse(seed):
 
 
 def test_frames_are_released_as_soon_as_they_are_complete():
-    f = oi_packets.frame([46, 47], {"light_bump_left_signal": 19, "light_bump_front_left_signal": 19})
+    f = frames.frame([46, 47], {"light_bump_left_signal": 19, "light_bump_front_left_signal": 19})
     parser = StreamParser()
     assert parser.feed(f[:-1]).n_frames == 0 and parser.pending == len(f) - 1
     chunk = parser.feed(f[-1:])
@@ -85,7 +85,7 @@ def _hazard_capture(seed: int, n: int = 300) -> bytes:
     for k in range(n):
         row = {c: bool(rng.random() < 0.2) for c in _HAZARD_BITS + _CLIFFS}
         row.update(light_bump_left_signal=int(rng.integers(0, 4096)), light_bump_front_left_signal=k)
-        f = oi_packets.frame(layouts[int(rng.integers(0, 3))], row)
+        f = frames.frame(layouts[int(rng.integers(0, 3))], row)
         if rng.random() < 0.05:
             out += rng.integers(0, 256, int(rng.integers(1, 30)), dtype=np.uint8).tobytes()
         out += f
@@ -145,7 +145,7 @@ def test_decoding_runs_of_scanned_chunks_equals_the_offline_parse(seed):
 
 
 def test_decoding_refuses_chunks_out_of_order():
-    f = oi_packets.frame([46], {"light_bump_left_signal": 7})
+    f = frames.frame([46], {"light_bump_left_signal": 7})
     parser = StreamParser()
     a, b = parser.feed(f, decode=False), parser.feed(f, decode=False)
     with pytest.raises(ValueError, match="overlaps"):

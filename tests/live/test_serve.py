@@ -11,9 +11,9 @@ import pandas as pd
 import pytest
 import serial
 
-from sim import oi_commands as oc
-from sim import oi_packets
-from transfer.logs.oi import GROUPS, PACKETS, encode_frames, scan_frames, decode_frames
+from irobot.logs.oi import GROUPS, PACKETS, decode_frames, encode_frames, scan_frames
+from irobot.oi import commands as oc
+from irobot.oi import frames
 
 
 # ------------------------------------------------------------------------------------------------ commands
@@ -75,11 +75,11 @@ def _row(rng) -> dict:
 
 
 def test_frames_match_the_capture_encoder_and_decode_back():
-    """Stream frames of single packets equal transfer.logs.oi.encode_frames' bytes (an independent encoder)."""
+    """Stream frames of single packets equal irobot.logs.oi.encode_frames' bytes (an independent encoder)."""
     rng = np.random.default_rng(0)
     ids = [7, 19, 20, 27, 28, 41, 42, 43, 44, 45, 46, 51]
     rows = [_row(rng) for _ in range(20)]
-    mine = b"".join(oi_packets.frame(ids, r) for r in rows)
+    mine = b"".join(frames.frame(ids, r) for r in rows)
     cols = sorted({c for pid in ids for c in PACKETS[pid].columns})
     df = pd.DataFrame([{c: r[c] for c in cols} for r in rows])
     df.insert(0, "t", np.arange(len(df)) * 0.015)
@@ -90,9 +90,9 @@ def test_frames_match_the_capture_encoder_and_decode_back():
 def test_groups_have_their_lengths_and_decode_like_their_members():
     rng = np.random.default_rng(1)
     row = _row(rng)
-    assert {g: len(oi_packets.packet_data(g, row)) for g in (0, 6, 100, 101, 106, 107)} == \
+    assert {g: len(frames.packet_data(g, row)) for g in (0, 6, 100, 101, 106, 107)} == \
         {0: 26, 6: 52, 100: 80, 101: 28, 106: 12, 107: 9}
-    data = oi_packets.frame([100], row)
+    data = frames.frame([100], row)
     scan = scan_frames(data)
     assert scan.n_frames == 1
     back = decode_frames(data, scan).iloc[0]

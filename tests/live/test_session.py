@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from live_helpers import ROOT, STOP_TAIL, commands_tail, replay, run_status, wait_for
 from mlflow.tracking import MlflowClient
 
-from live_helpers import ROOT, STOP_TAIL, commands_tail, replay, run_status, wait_for
+from irobot.logs.oi import scan_frames
 from transfer.live.session import predictions_path, run_session
-from transfer.logs.oi import scan_frames
 
 LIGHT_BUMPS = [46, 47, 48, 49, 50, 51]
 

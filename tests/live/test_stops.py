@@ -2,7 +2,7 @@
 a real MLflow sqlite store): a hazard while the learner is far behind, a signal during the clean-up, a learning error
 during the drain, and the capture such a session leaves, read back by ``python -m transfer.logs``.
 
-The learner is slowed (or broken) on purpose by patching :meth:`transfer.topology.OnlineRun.step` in-process: a
+The learner is slowed (or broken) on purpose by patching :meth:`gvf.topology.OnlineRun.step` in-process: a
 busy wait that holds the interpreter, the worst case for a reader thread.  Latencies are measured on both ends: on the
 client (the time the hazard frame was read vs the time Drive Direct 0 0 was written, in the summary) and on the
 server (the packet index of the bump frame vs that of the stop command, one packet = 15 ms of wall clock).
@@ -20,12 +20,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from live_helpers import ROOT, STOP_TAIL, commands_tail, replay, run_status, wait_for
 from mlflow.tracking import MlflowClient
 
-from live_helpers import ROOT, STOP_TAIL, commands_tail, replay, run_status, wait_for
+from gvf.topology import OnlineRun
+from irobot.logs.oi import STREAM_PERIOD_S, scan_frames, sidecar_path
 from transfer.live.session import predictions_path, run_session
-from transfer.logs.oi import STREAM_PERIOD_S, scan_frames, sidecar_path
-from transfer.topology import OnlineRun
 
 BUMP_FRAME = 40
 

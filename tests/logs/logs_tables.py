@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from transfer.logs.schema import FIELDS, conform
+from irobot.logs.schema import FIELDS, conform
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 #: ../shared/real/clemson-roomba-lightbump relative to the project root (never copied into the project).

@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from logs_tables import random_table
 
-from transfer.logs import load_log, save_log
-from transfer.logs.schema import LogFormatError, conform
+from irobot.logs import load_log, save_log
+from irobot.logs.schema import LogFormatError, conform
 
 
 def _load_or_format_error(path, **kw):

@@ -8,9 +8,9 @@ import pandas as pd
 import pytest
 from logs_tables import CLEMSON_FILES, PROJECT_ROOT, needs_clemson, random_table
 
-from transfer.logs import load_log, save_log
+from irobot.logs import load_log, save_log
+from irobot.logs.schema import conform
 from transfer.logs.__main__ import main
-from transfer.logs.schema import conform
 
 
 def test_help_runs_as_module():

@@ -5,10 +5,10 @@ import pandas as pd
 import pytest
 from logs_tables import CLEMSON_FILES, needs_clemson, random_table
 
-from transfer.logs import load_log, save_log
-from transfer.logs.derive import MM_PER_COUNT, unwrap_counter, wheel_speed_from_counts, wrap_counter
-from transfer.logs.mapping import load_mapping
-from transfer.logs.schema import LogFormatError, read_parquet
+from irobot.logs import load_log, save_log
+from irobot.logs.derive import MM_PER_COUNT, unwrap_counter, wheel_speed_from_counts, wrap_counter
+from irobot.logs.mapping import load_mapping
+from irobot.logs.schema import LogFormatError, read_parquet
 
 
 def reference_unwrap(raw, bits=16):
@@ -203,7 +203,7 @@ def test_clemson_wrap_is_unwrapped():
 
 
 def test_every_mapping_in_conf_real_loads():
-    from transfer.logs.mapping import TOP_LEVEL_KEYS, available_mappings
+    from irobot.logs.mapping import TOP_LEVEL_KEYS, available_mappings
 
     names = available_mappings()
     assert {"clemson_lightbump", "create_driver", "irobot_create_2_1", "oi_stream"} <= set(names)

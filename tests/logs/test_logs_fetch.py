@@ -13,9 +13,9 @@ import pytest
 import yaml
 from logs_tables import CLEMSON_DIR, PROJECT_ROOT, needs_clemson
 
-from transfer.logs import load_log
+from irobot.logs import load_log
+from irobot.logs.fetch import DATA_CONF_DIR, FetchError, fetch, load_dataset, sha256_of
 from transfer.logs.__main__ import main
-from transfer.logs.fetch import DATA_CONF_DIR, FetchError, fetch, load_dataset, sha256_of
 
 SPEC = load_dataset("clemson-roomba")
 NAMES = [f["name"] for f in SPEC["files"]]

@@ -10,19 +10,19 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from logs_tables import random_table
 
-from transfer.logs.derive import wrap_counter
-from transfer.logs.oi import (
+from irobot.logs.derive import wrap_counter
+from irobot.logs.oi import (
     HEADER,
     PACKETS,
+    decode_frames,
     encode_frames,
     read_oi,
     scan_frames,
-    decode_frames,
     sidecar_path,
     times_from_period,
     write_oi,
 )
-from transfer.logs.schema import LogFormatError
+from irobot.logs.schema import LogFormatError
 
 
 def frame(*payload: int) -> bytes:
@@ -167,7 +167,7 @@ def _spread_reference(frame_read_times: list[float], period: float) -> list[floa
 def test_fuzz_sidecar_times_are_unique_and_increasing(reads):
     """Random reads (0-8 frames each, receive times 0 to 200 ms apart, equal ones too): every frame gets a time of
     its own, strictly increasing, the last of each read its receive time; equal to a frame-by-frame reference."""
-    from transfer.logs.oi import times_from_sidecar
+    from irobot.logs.oi import times_from_sidecar
 
     table = random_table("create1", n=max(1, sum(n for n, _ in reads)), derived=False)
     data, starts = encode_frames(table)
@@ -192,7 +192,7 @@ def test_fuzz_sidecar_times_are_unique_and_increasing(reads):
 
 def test_a_chunked_capture_loads_with_the_default_policy(tmp_path):
     """The capture of a host that read a backlog now and then loads without a policy: no repeated time."""
-    from transfer.logs import load_log
+    from irobot.logs import load_log
 
     df = random_table("create2", n=60, derived=False)
     data, starts = encode_frames(df)

@@ -5,9 +5,9 @@ import pandas as pd
 import pytest
 from logs_tables import random_table
 
-from transfer.logs import load_log, save_log
-from transfer.logs.ros import MSG_DIR, typestore
-from transfer.logs.schema import LogFormatError
+from irobot.logs import load_log, save_log
+from irobot.logs.ros import MSG_DIR, typestore
+from irobot.logs.schema import LogFormatError
 
 SENSOR_PACKET_FIELDS_FROM_FACTS = (
     "wheeldropCaster wheeldropLeft wheeldropRight bumpLeft bumpRight wall cliffLeft cliffFronLeft cliffFrontRight "

@@ -7,7 +7,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from transfer.logs.schema import (
+from irobot.logs.schema import (
     FIELDS,
     METADATA_KEY,
     Field,

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from logs_tables import PROJECT_ROOT
 
-from transfer.logs import load_log
+from irobot.logs import load_log
 
 SHIPPED = PROJECT_ROOT / "real_logs"
 STEM = "create1_spin_reality"

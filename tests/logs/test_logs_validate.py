@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from transfer.logs.schema import LogFormatError, conform
-from transfer.logs.validate import ALLOWED, DEFAULT_POLICY, resolve_policy, validate
+from irobot.logs.schema import LogFormatError, conform
+from irobot.logs.validate import ALLOWED, DEFAULT_POLICY, resolve_policy, validate
 
 
 def table(n=20, period=0.015):

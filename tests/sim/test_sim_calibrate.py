@@ -1,10 +1,10 @@
-"""sim.calibrate: CMA-ES calibration of the robot to real logs, each log's scene profiled out (issue 10 §1, §2).
+"""transfer.sim2real.calibration: CMA-ES calibration of the robot to real logs, each log's scene profiled out (issue 10 §1, §2).
 
 Fast: short sessions and a handful of simulations.  The scene search against a known score surface (no simulator);
 two synthetic "real" logs made by the simulator with different walls and known wheel gains: the calibration recovers
 each log's wall and fits the robot closer than the nominal one; the same seed gives the same result with one worker
 or two; the leave-one-log-out calibration never opens the held-out log; the objective chosen by
-``transfer.calibration.objective`` reaches ``sim.calibrate.calibrated``; the command line with
+``transfer.calibration.objective`` reaches ``transfer.sim2real.calibration.calibrated``; the command line with
 ``objective=prediction`` writes a robot domain the transfer experiment uses; on the real Roomba logs (when ../shared
 has them) the Hydra app writes a domain that loads and an MLflow run with the curve, the fitted parameters and the
 overlay.
@@ -20,9 +20,10 @@ import pytest
 import yaml
 from omegaconf import OmegaConf
 
-from sim import calibrate as cal
 from sim.config import ConfigError, compose, load
 from sim.record import record
+from transfer.calibrate import app as calibrate_app
+from transfer.sim2real import calibration as cal
 
 ROOT = Path(__file__).resolve().parents[2]
 CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
@@ -70,10 +71,10 @@ def test_param_box_mapping_and_parsing():
         cal.parse_params({"domain.x": [1.0, 0.5]})
     with pytest.raises(ValueError, match="bearing_offset_deg"):
         cal.parse_params({"robot.light_bumps.0.yaw_deg": [50, 80]})
-    assert cal.rewrite_list_args(["real.path=a/b.txt,c.txt", "budget=3", "real.path=[x,y]"]) == \
+    assert calibrate_app.rewrite_list_args(["real.path=a/b.txt,c.txt", "budget=3", "real.path=[x,y]"]) == \
         ["real.path=[a/b.txt,c.txt]", "budget=3", "real.path=[x,y]"]
     # the objective's short forms choose the config group (the objective's settings come with it)
-    assert cal.rewrite_list_args(["objective=prediction", "calibrate.objective.name=statistics",
+    assert calibrate_app.rewrite_list_args(["objective=prediction", "calibrate.objective.name=statistics",
                                   "calibrate.objective.session_s=20"]) == \
         ["calibrate/objective=prediction", "calibrate/objective=statistics", "calibrate.objective.session_s=20"]
     robot, scene = cal.split_params(q)
@@ -197,7 +198,7 @@ def test_same_seed_same_result_with_one_or_two_workers(tmp_path):
 
 # ----------------------------------------------------------------------------------------- leave one out
 class _FakeTracker:
-    """The handle form of transfer.tracking.Tracker: ``with tr.run(name, tags) as run: run.log_...``."""
+    """The handle form of transfer.infra.tracking.Tracker: ``with tr.run(name, tags) as run: run.log_...``."""
 
     def __init__(self):
         self.runs, self.points, self.params, self.metrics, self.artifacts = [], [], {}, {}, []
@@ -225,7 +226,7 @@ class _FakeTracker:
 
 
 def test_loo_calibration_never_reads_the_held_out_log_and_is_cached(tmp_path, monkeypatch):
-    import transfer.logs as tlogs
+    import irobot.logs as tlogs
 
     paths = [_synthetic_log(tmp_path / f"log{k}.csv", 8.0, dict(TRUTH, **{"arena.walls.0.distance": d}))
              for k, d in enumerate([0.22, 0.26, 0.30])]
@@ -300,7 +301,7 @@ def test_app_on_real_logs_writes_a_loadable_domain_and_an_mlflow_run(tmp_path):
                    "calibrate.max_s=10", "calibrate.popsize=4", "calibrate.scene_search.grid=3",
                    "calibrate.scene_search.refine=0", f"out={out}", f"plot={tmp_path}/overlay.png",
                    f"tracking.uri={uri}", f"tracking.artifact_root={tmp_path}/art"], config_name="calibrate")
-    res = cal.run_app(cfg, command="pytest")
+    res = calibrate_app.run_app(cfg, command="pytest")
     assert res.final <= res.initial and len(res.history) == 5
     text = out.read_text()
     assert "LightBump_R3_wall_1.txt  " + cal.file_sha256(logs[0]) in text
@@ -332,7 +333,7 @@ def test_app_on_real_logs_writes_a_loadable_domain_and_an_mlflow_run(tmp_path):
 
 
 def test_help_lists_the_settings():
-    out = subprocess.run([sys.executable, "-m", "sim.calibrate", "--help"], capture_output=True, text=True,
+    out = subprocess.run([sys.executable, "-m", "transfer.calibrate", "--help"], capture_output=True, text=True,
                          cwd=ROOT, timeout=120)
     assert out.returncode == 0, out.stderr
     for word in ("real.path=A.txt,B.txt", "budget=", "seed=", "out=", "calibrate.max_s", "stage=calibrate",
@@ -342,15 +343,15 @@ def test_help_lists_the_settings():
 
 # ------------------------------------------------------------------------- the objective, from the transfer run
 def test_transfer_calibration_objective_reaches_sim_calibrate(compose, tmp_path, monkeypatch):
-    """transfer.calibration.objective picks the objective sim.calibrate.calibrated minimises; the prediction
+    """transfer.calibration.objective picks the objective transfer.sim2real.calibration.calibrated minimises; the prediction
     objective gets the run's questions, features and advisers' learner; the runs' domain names keep them apart."""
-    from sim.calibrate import objectives
     from transfer.config import adviser_plan
     from transfer.sim2real import calibrate_sim
+    from transfer.sim2real.calibration import objectives
 
     log = _synthetic_log(tmp_path / "a.csv", 3.0)
     seen = []
-    monkeypatch.setattr(cal, "calibrated", lambda node, paths, **kw: (seen.append((paths, kw)), (node, "k", True))[1])
+    monkeypatch.setattr(cal.cache, "calibrated", lambda node, paths, **kw: (seen.append((paths, kw)), (node, "k", True))[1])
     names = {}
     for objective in ("statistics", "prediction", None):
         over = ["experiment=lightbump_transfer", "adviser=frozen", "transfer.calibration.mode=all",
@@ -378,7 +379,7 @@ def test_transfer_calibration_objective_reaches_sim_calibrate(compose, tmp_path,
 
 
 def test_cli_objective_prediction_writes_a_robot_domain_the_transfer_experiment_uses(compose, tmp_path):
-    """`python -m sim.calibrate objective=prediction ...` (the short form) with a tiny budget: the domain it writes
+    """`python -m transfer.calibrate objective=prediction ...` (the short form) with a tiny budget: the domain it writes
     composes with lightbump_transfer (found through hydra.searchpath) and its session variation, and builds."""
     import math
 
@@ -393,12 +394,12 @@ def test_cli_objective_prediction_writes_a_robot_domain_the_transfer_experiment_
             "calibrate.popsize=2", "calibrate.scene_search.grid=2", "calibrate.scene_search.refine=0",
             "calibrate.objective.session_s=4", "n_jobs=1", "progress=false", "tracking=none", "plot=null",
             f"out={out}", f"hydra.run.dir={tmp_path}/hydra"]
-    r = subprocess.run([sys.executable, "-m", "sim.calibrate", *args], capture_output=True, text=True, cwd=ROOT,
+    r = subprocess.run([sys.executable, "-m", "transfer.calibrate", *args], capture_output=True, text=True, cwd=ROOT,
                        timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "objective (prediction):" in r.stdout and "nrmse_8" in r.stdout
     text = out.read_text()
-    assert "objective `prediction`" in text and "command: python -m sim.calibrate objective=prediction" in text
+    assert "objective `prediction`" in text and "command: python -m transfer.calibrate objective=prediction" in text
     dom = yaml.safe_load(text)
     assert dom["name"] == "cal_pred" and dom["scene"] == {}
     assert set(dom["scene_fit"]["walls.0.distance"]["per_log"]) == {"near.csv", "far.csv"}

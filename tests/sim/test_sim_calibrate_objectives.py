@@ -1,4 +1,4 @@
-"""sim.calibrate.objectives: the registry by name, and the shape the search uses (prepare once, score per log).
+"""transfer.sim2real.calibration.objectives: the registry by name, and the shape the search uses (prepare once, score per log).
 
 Fast: short simulated sessions and tiny tables stand in for real logs.  References: a log scored against itself has
 zero discrepancy in every term; the total is the weighted sum of the terms; a fixed correlation length is kept.  The
@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from sim import calibrate as cal
-from sim.calibrate import objectives
 from sim.config import compose
 from sim.record import record
+from transfer.sim2real import calibration as cal
+from transfer.sim2real.calibration import objectives
 
 
 def _node(duration_s: float | None, seed: int = 0, wall: float | None = None) -> dict:
@@ -128,7 +128,8 @@ def test_prediction_against_td0_and_the_nrmse_by_hand():
 
 @pytest.fixture
 def transfer_cfg():
-    from hydra import compose as hydra_compose, initialize_config_dir
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
 
     import transfer.config  # noqa: F401  (registers the schema)
     from sim.config import CONF_DIR
@@ -142,11 +143,11 @@ def test_prediction_is_the_experiments_zero_shot_nrmse(transfer_cfg, tmp_path):
     """On simulated sessions standing in for the real logs: the objective's score equals the NRMSE (over all valid
     steps, the learning curve's scale) of the frozen adviser in the frozen arm's topology, evaluated by the
     experiment's own evaluate (transfer.experiments.common)."""
+    from gvf.evaluation import nrmse
     from transfer.config import adviser_plan, transfer_inputs
-    from transfer.evaluation import nrmse
     from transfer.experiments.common import evaluate
+    from transfer.infra.tracking import Tracker
     from transfer.sim2real import arm_topology, question_table, train_adviser
-    from transfer.tracking import Tracker
 
     cfg = transfer_cfg
     plan = adviser_plan(cfg)
@@ -177,9 +178,9 @@ def test_the_prediction_objective_ranks_robot_candidates_by_their_distance_to_th
     """A known case: the "real" log (20 s, more than a turn) is the simulator with light-bump gain 8000; robot
     candidates ever further from it (log scale) score ever worse (Spearman 1 with the distance), each with its scene
     profiled out.  One question (the front-left light bump, 8 steps) keeps it fast."""
-    from sim.calibrate.search import _evaluate
-    from sim.calibrate.study import spearman
+    from transfer.calibrate.study import spearman
     from transfer.config import adviser_plan
+    from transfer.sim2real.calibration.search import _evaluate
 
     sig = "light_bump_front_left_signal"
     inputs = dict(adviser_plan(transfer_cfg).calibration.prediction, session_s=40.0,

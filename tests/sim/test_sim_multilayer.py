@@ -52,7 +52,7 @@ def test_create_multilayer_short_run(tmp_path, caplog):
             "experiment=create_multilayer", "sim.duration_s=60", "progress=false",
             f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", f"tracking.artifact_root={tmp_path}/artifacts",
             f"paths.cache={tmp_path}/cache", "evaluation.checkpoints=[2000]", "evaluation.window=200"])
-    caplog.set_level(logging.INFO, logger="transfer.simcache")
+    caplog.set_level(logging.INFO, logger="transfer.sim2real.simcache")
     metrics = create_multilayer.run(cfg, tmp_path / "out")
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert {f"nrmse/{n}" for n in NAMES} <= set(summary["metrics"])
@@ -78,7 +78,7 @@ def test_create_multilayer_short_run(tmp_path, caplog):
             for d in ("out", "out2")]
     assert [t["sim_cached"] for t in tags] == ["False", "True"]
     assert tags[0]["sim_key"] == tags[1]["sim_key"]
-    simulated = [r for r in caplog.records if r.name == "transfer.simcache" and r.getMessage().startswith("simulated")]
+    simulated = [r for r in caplog.records if r.name == "transfer.sim2real.simcache" and r.getMessage().startswith("simulated")]
     assert len(simulated) == 1, [r.getMessage() for r in simulated]
     assert [p.name for p in (tmp_path / "cache").glob("sim-*.parquet")] == [f"sim-{tags[0]['sim_key']}.parquet"]
     assert again["nrmse/secondary_right_4"] == pytest.approx(metrics["nrmse/secondary_right_4"])

@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from irobot.logs.schema import FIELDS, fields_for, read_parquet, required_columns
 from sim.config import from_overrides
 from sim.oi import requested_drive
 from sim.record import record, write_log
 from sim.snapshot import snapshot
-from transfer.logs.schema import FIELDS, fields_for, read_parquet, required_columns
 
 ROOT = Path(__file__).resolve().parents[2]
 

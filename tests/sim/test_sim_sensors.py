@@ -105,6 +105,7 @@ def test_floor_hits_xy_equals_the_full_ray_transform_bit_for_bit():
     """The fast path of the sensor model (two coordinates, only the picked rays) against world_block (einsum over
     every ray): the simulator's logs rely on the two agreeing exactly."""
     import numpy as np
+
     from sim.config import compose, load
     from sim.sensors import SensorRig
 

@@ -10,12 +10,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from irobot.actions import ACTIONS, BACKWARD, FORWARD, STOP, TURN_LEFT, TURN_RIGHT
+from irobot.logs.schema import FIELDS, LogFormatError, conform, read_parquet
 from sim.behaviour import Wander, make_behaviour
 from sim.config import ConfigError, WanderConfig, from_overrides
 from sim.record import record, write_log
 from sim.simulation import Simulation
-from transfer.logs.schema import FIELDS, LogFormatError, conform, read_parquet
-from transfer.policies import ACTIONS, BACKWARD, FORWARD, STOP, TURN_LEFT, TURN_RIGHT
 
 PERIOD = 0.015
 # (left, right) mm/s of each action at the defaults of conf/sim/behaviour/wander.yaml, written out by hand

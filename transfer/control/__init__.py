@@ -15,8 +15,8 @@ and a hand-made response, in one closed loop for simulation and the robot.
 
 Nothing here reads a Hydra config; ``transfer.experiments.reflex_control`` and ``transfer.live`` do.
 """
-from .loop import BY_BEHAVIOUR, BY_REFLEX, ControlLoop, ControlRecord, Decision, ReplayMismatch
-from .reflex import Reflex, ReflexDef, ReflexError
+from transfer.control.loop import BY_BEHAVIOUR, BY_REFLEX, ControlLoop, ControlRecord, Decision, ReplayMismatch
+from transfer.control.reflex import Reflex, ReflexDef, ReflexError
 
 __all__ = ["ReflexDef", "Reflex", "ReflexError", "ControlLoop", "ControlRecord", "Decision", "ReplayMismatch",
            "BY_BEHAVIOUR", "BY_REFLEX"]

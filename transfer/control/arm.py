@@ -7,8 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..sim2real import arm_topology, question_table
-from ..sim2real.questions import signal_sources
+from irobot.logs.schema import FIELDS
+from transfer.sim2real import arm_topology, question_table
+from transfer.sim2real.questions import signal_sources
 
 __all__ = ["learning_columns", "packet_columns", "control_topology"]
 
@@ -22,7 +23,6 @@ def packet_columns(questions, features) -> list[str]:
 
 def learning_columns(questions, features, source: str = "closed-loop set-up") -> tuple[list, dict]:
     """(learning-table columns, ranges) of packets carrying the questions' and features' signals."""
-    from ..logs.schema import FIELDS
 
     for q in questions:
         f = FIELDS.get(q.target)

@@ -17,9 +17,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from tqdm.auto import tqdm
 
-from ..policies import FORWARD, STOP
-from .loop import ControlLoop
+from irobot.actions import FORWARD, STOP
+from transfer.control.loop import ControlLoop
 
 __all__ = ["Episode", "run_episode", "forward_counterfactual", "LOG_COLUMNS"]
 
@@ -82,7 +83,6 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
     firings, rows = [], [] if keep_rows else None
     bar = None
     if progress:
-        from tqdm.auto import tqdm
         bar = tqdm(total=n_packets, unit="pkt", desc="episode", mininterval=0.5, leave=False)
     action, mu, left, right = STOP, 1.0, 0.0, 0.0
     sim_s = cf_s = 0.0

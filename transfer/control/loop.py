@@ -2,7 +2,7 @@ r"""The one closed loop of prediction-driven control, packet by packet: used by 
 (:mod:`.episode`) and by the live session (``transfer.live``), and replayed offline (:meth:`ControlLoop.replay`).
 
 Per packet k (a mapping column -> value: a simulator row, or a frame decoded from the robot's stream), whose
-``action`` and ``mu`` are those of the transition k-1 -> k (the log convention of ``transfer.logs.schema``):
+``action`` and ``mu`` are those of the transition k-1 -> k (the log convention of ``irobot.logs.schema``):
 
 1. the learning row: the feature signals, the questions' cumulants c_k and the importance-sampling ratios
    rho_k = pi(A_{k-1} | S_{k-1}) / mu(A_{k-1} | S_{k-1}) (:class:`transfer.sim2real.QuestionRow`, no pandas);
@@ -19,14 +19,15 @@ chose it, fired), the watched prediction and every GVF's prediction.
 """
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field
 from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..sim2real.questions import QuestionRow
-from .reflex import Reflex, reflex_values
+from transfer.control.reflex import Reflex, reflex_values
+from transfer.sim2real.questions import QuestionRow
 
 __all__ = ["ControlLoop", "ControlRecord", "Decision", "BY_BEHAVIOUR", "BY_REFLEX", "ReplayMismatch"]
 
@@ -39,7 +40,7 @@ class ReplayMismatch(AssertionError):
 
 @dataclass
 class Decision:
-    action: int  # the action of the transition k -> k+1 (a code of transfer.policies.ACTIONS)
+    action: int  # the action of the transition k -> k+1 (a code of gvf.policies.ACTIONS)
     mu: float  # the probability it was chosen with
     by: int  # BY_BEHAVIOUR | BY_REFLEX
     fired: bool  # the reflex fired at this packet
@@ -124,7 +125,6 @@ class ControlLoop:
 
     def warm_up(self) -> None:
         """Two steps of a copy of the learners, so that the first packets do not wait for numba's compilation."""
-        import copy
 
         online = self.topology.online(copy.deepcopy(self.online.hordes))
         zeros = {n: 0.0 for n in self.topology.used_signals()}

@@ -7,6 +7,8 @@ from typing import Mapping
 
 import numpy as np
 
+from transfer.infra.plots import save_figure
+
 __all__ = ["plot_episode", "plot_collisions_per_minute"]
 
 
@@ -24,7 +26,6 @@ def plot_episode(path: Path, t: np.ndarray, onsets: np.ndarray, value: np.ndarra
     """Top: cumulative collisions and firings over the episode.  Bottom: the watched prediction over the first
     ``window_s`` seconds with the threshold, bump onsets and firings."""
     plt = _plt()
-    from ..plots import save_figure
     fig, (a, b) = plt.subplots(2, 1, figsize=(10, 6.5))
     a.step(t[onsets], np.arange(1, len(onsets) + 1), where="post", label="collisions (bump onsets)")
     k = np.flatnonzero(fired)
@@ -56,7 +57,6 @@ def plot_episode(path: Path, t: np.ndarray, onsets: np.ndarray, value: np.ndarra
 def plot_collisions_per_minute(path: Path, curves: Mapping[str, dict], title: str) -> Path:
     """``curves[label] = {"minute": [...], "mean": [...], "low": [...], "high": [...], "n": int}``."""
     plt = _plt()
-    from ..plots import save_figure
     fig, ax = plt.subplots(figsize=(8.5, 5))
     for label, c in curves.items():
         m = np.asarray(c["minute"], dtype=float)

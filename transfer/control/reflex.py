@@ -4,7 +4,7 @@ When the reflex is idle and the prediction it watches crosses the threshold,
 
     fire at packet k  iff  idle_k  and  max_i y_k[i] > tau,
 
-it takes over from the behaviour for a fixed response over the discrete actions of :mod:`transfer.policies`:
+it takes over from the behaviour for a fixed response over the discrete actions of :mod:`gvf.policies`:
 
 1. ``stop``     round(stop_s / period) packets                     (forced: mu = 1)
 2. ``backward`` round(backup_s / period) packets                   (forced: mu = 1)
@@ -31,7 +31,7 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from ..policies import BACKWARD, STOP, TURN_LEFT, TURN_RIGHT, wheel_commands
+from irobot.actions import BACKWARD, STOP, TURN_LEFT, TURN_RIGHT, wheel_commands
 
 __all__ = ["ReflexDef", "Reflex", "ReflexError", "SOURCES"]
 

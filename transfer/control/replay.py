@@ -9,7 +9,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..policies import STOP
+from irobot.actions import STOP
+from irobot.logs import load_log
+from irobot.logs.loader import EXTENSIONS
 
 __all__ = ["closed_loop_log", "replay_capture"]
 
@@ -28,8 +30,6 @@ def _decisions(capture: Path) -> pd.DataFrame:
 def closed_loop_log(capture: str | Path) -> tuple[list, pd.DataFrame]:
     """``(packets, decisions)``: the capture's frames that were decided on, as rows carrying the logged ``action``
     and ``mu`` of the transition into them, and the decisions table."""
-    from ..logs import load_log
-    from ..logs.loader import EXTENSIONS  # noqa: F401  (the .oi extension is read as an OI stream)
 
     capture = Path(capture)
     table, _ = load_log(capture, format="oi")

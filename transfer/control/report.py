@@ -7,7 +7,7 @@ virtual robot's episode, the same start and behaviour stream in every cell, so c
 
 * ``no reflex`` (``reflex=none``), ``from scratch`` (``adviser=none reflex=bump``: GVFs learned on the robot only) and
   one cell per sim-trained arm with the reflex (``frozen``, ``prior``, ``warm_start``, ...);
-* per minute m: collisions per minute, mean over seeds with a 95 % Student-t interval (``transfer.evaluation.mean_ci``);
+* per minute m: collisions per minute, mean over seeds with a 95 % Student-t interval (``gvf.evaluation.mean_ci``);
 * collisions in the first minute, and the reduction relative to no reflex, 1 - arm / none, per seed (paired) and as
   the ratio of the means;
 * collisions avoided: over the whole episode relative to no reflex, and the bumps the reflex prevented (firings after
@@ -33,9 +33,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..evaluation import mean_ci
-from ..tracking import Tracker, resolve_uri, sweep_tag
-from .plots import plot_collisions_per_minute
+from gvf.evaluation import mean_ci
+from transfer.control.plots import plot_collisions_per_minute
+from transfer.infra.tracking import Tracker, resolve_uri, sweep_tag
 
 log = logging.getLogger(__name__)
 

@@ -3,7 +3,15 @@ one by ``cfg.experiment.family``."""
 from __future__ import annotations
 
 import importlib
+import json
+import logging
 from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from transfer.config import ConfigError, check_inputs, check_schema
+from transfer.experiments.common import sweep_name, tracker_for
+from transfer.infra.resume import find_finished, resume_tags
 
 FAMILIES = {
     "pulses": "transfer.experiments.pulses",
@@ -22,7 +30,6 @@ RESUMABLE = ("pulses", "transfer", "create_multilayer")  # families whose job is
 def run(cfg, out_dir: Path) -> dict:
     """Check the config against the schema and its input files exist (``transfer.config``), then run the family's
     experiment (unless ``resume`` finds its result in the tracking store)."""
-    from ..config import ConfigError, check_inputs, check_schema
 
     check_schema(cfg)
     family = cfg.experiment.family
@@ -38,13 +45,6 @@ def run(cfg, out_dir: Path) -> dict:
 
 def _finished_before(cfg, out_dir: Path) -> dict | None:
     """resume=true: the metrics of a FINISHED run with this job's resume key (config, input files, code), if any."""
-    import json
-    import logging
-
-    from omegaconf import OmegaConf
-
-    from ..resume import find_finished, resume_tags
-    from .common import sweep_name, tracker_for
 
     tracker = tracker_for(cfg)
     tags = resume_tags(OmegaConf.to_container(cfg, resolve=True))

@@ -17,13 +17,13 @@ import pandas as pd
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .. import dashboard
-from ..evaluation import ideal_prediction, learning_curve, nrmse, summarize_curve, valid_mask
-from ..plots import plot_learning_curves, plot_predictions
-from ..provenance import git_commit
-from ..resume import resume_tags
-from ..topology import Topology, TopologyResult
-from ..tracking import Tracker, flatten, sweep_tag, tracker_from
+from gvf.evaluation import ideal_prediction, learning_curve, nrmse, summarize_curve, valid_mask
+from gvf.topology import Topology, TopologyResult
+from irobot.provenance import git_commit
+from transfer.infra import dashboard
+from transfer.infra.plots import plot_learning_curves, plot_predictions
+from transfer.infra.resume import resume_tags
+from transfer.infra.tracking import Tracker, flatten, sweep_tag, tracker_from
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +31,7 @@ __all__ = ["build_topology", "learn", "Learned", "evaluate", "checkpoints_of", "
            "log_results", "log_outcome", "run_topology_experiment", "tracker_for", "stage_tracker", "sweep_name",
            "run_name", "run_params", "summary_means", "gvf_table"]
 
-FILE_ONLY = {"console": False}  # ``extra`` of a log record kept out of the console (transfer.console)
+FILE_ONLY = {"console": False}  # ``extra`` of a log record kept out of the console (transfer.infra.console)
 
 
 def build_topology(cfg, recorded, signal_ranges) -> Topology:
@@ -115,7 +115,7 @@ def sweep_name(cfg) -> str:
 
 def tracker_for(cfg, name: str | None = None) -> Tracker:
     """The Tracker of ``cfg.tracking`` for this experiment (or ``name``): the experiment of comparable runs, described
-    (``transfer.dashboard``) when it is created."""
+    (``transfer.infra.dashboard``) when it is created."""
     settings = OmegaConf.to_object(cfg.tracking)
     exp = settings.experiment_name or name or cfg.experiment.name
     note = dashboard.experiment_note(exp, str(cfg.experiment.description), str(cfg.experiment.family))
@@ -229,7 +229,7 @@ def _learner_params(node: dict) -> dict:
 def run_params(cfg, arm=None) -> dict:
     """The params of a job's comparable run: the resolved config (config.yaml keeps all of it) without what does not
     apply to it -- the output and tracking settings, the parts of other experiment families, and for a transfer
-    ``arm`` (``transfer.arms.Arm``) the simulator, ensemble, bank and calibration settings of arms it is not, the
+    ``arm`` (``transfer.sim2real.arms.Arm``) the simulator, ensemble, bank and calibration settings of arms it is not, the
     advisers' settings where it has none or loads them (``adviser.uri``), a learner's settings of step-size rules and
     algorithms it does not use."""
     c = OmegaConf.to_container(cfg, resolve=True)

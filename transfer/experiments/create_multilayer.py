@@ -4,7 +4,7 @@ A Create spins counter-clockwise over tape for 20 minutes, a new random speed ev
 predict the thresholded Left, Front-Left, Front-Right cliff sensors -- and the Right one, as the reference -- at 4
 and 30 timesteps from the sensor features; a secondary GVF predicts the Right cliff sensor from *only* the outputs of
 the L / FL / FR primaries (tile coded individually and in pairs, with history).  The session comes from
-:func:`transfer.simcache.simulate_cached` (the simulator, cached by config); learning, evaluation against the ideal
+:func:`transfer.sim2real.simcache.simulate_cached` (the simulator, cached by config); learning, evaluation against the ideal
 predictions, MLflow, plots and ``summary.json`` are :func:`transfer.experiments.common.run_topology_experiment`'s,
 as for the pulse experiments.
 """
@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from ..logs.schema import FIELDS
-from ..simcache import simulate_cached
-from .common import run_topology_experiment
+from irobot.logs.schema import FIELDS
+from transfer.experiments.common import run_topology_experiment
+from transfer.sim2real.simcache import simulate_cached
 
 __all__ = ["signal_table", "run"]
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import run_topology_experiment
+from transfer.experiments.common import run_topology_experiment
 
 __all__ = ["make_pulses", "run"]
 

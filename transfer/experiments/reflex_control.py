@@ -1,6 +1,6 @@
 """Predictions that act (``experiment=reflex_control``): one closed-loop episode of a virtual robot in a domain that
 differs from the advisers', wandering with (``reflex=bump``) or without (``reflex=none``) a reflex on an off-policy
-prediction, in one of the arms of ``transfer.arms`` (``none``: the GVFs learn from scratch on the robot; ``frozen``,
+prediction, in one of the arms of ``transfer.sim2real.arms`` (``none``: the GVFs learn from scratch on the robot; ``frozen``,
 ``prior``, ``warm_start``: with a sim-trained adviser).
 
 Stages, each its own MLflow run (tag ``stage``): ``simulate`` and ``adviser`` (``transfer.sim2real``: wander sessions
@@ -18,18 +18,20 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from ..config import adviser_plan, transfer_inputs
-from ..control.arm import control_topology
-from ..control.episode import run_episode
-from ..control.loop import BY_REFLEX, ControlLoop
-from ..control.metrics import episode_metrics, firing_table, onsets
-from ..control.plots import plot_episode
-from ..control.reflex import Reflex, ReflexDef
-from ..provenance import git_commit
-from ..sim2real import obtain_advisers
-from ..sim2real.diagnostics import adviser_ids
-from ..tracking import flatten, sweep_tag
-from .common import run_tags, sweep_name, tracker_for
+from irobot.provenance import git_commit
+from sim.config import load
+from sim.simulation import Simulation
+from transfer.config import adviser_plan, transfer_inputs
+from transfer.control.arm import control_topology
+from transfer.control.episode import run_episode
+from transfer.control.loop import BY_REFLEX, ControlLoop
+from transfer.control.metrics import episode_metrics, firing_table, onsets
+from transfer.control.plots import plot_episode
+from transfer.control.reflex import Reflex, ReflexDef
+from transfer.experiments.common import run_tags, sweep_name, tracker_for
+from transfer.infra.tracking import flatten, sweep_tag
+from transfer.sim2real import obtain_advisers
+from transfer.sim2real.diagnostics import adviser_ids
 
 log = logging.getLogger(__name__)
 
@@ -59,8 +61,6 @@ def robot_config(cfg) -> dict:
 
 
 def run(cfg, out_dir: Path) -> dict:
-    from sim.config import load
-    from sim.simulation import Simulation
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

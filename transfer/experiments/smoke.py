@@ -1,5 +1,5 @@
 """``experiment=smoke``: the whole transfer pipeline in one invocation, small: a short simulation, an adviser, the
-arms of ``transfer.arms`` (default ``none`` and ``frozen``) on the real log, and the comparison report.  The test
+arms of ``transfer.sim2real.arms`` (default ``none`` and ``frozen``) on the real log, and the comparison report.  The test
 suite runs it, so CI runs a real experiment every time."""
 from __future__ import annotations
 
@@ -11,13 +11,13 @@ from pathlib import Path
 
 from omegaconf import open_dict
 
-from . import transfer
+from transfer.experiments import transfer
+from transfer.report import report
 
 log = logging.getLogger(__name__)
 
 
 def run(cfg, out_dir: Path) -> dict:
-    from ..report import report
 
     if not cfg.tracking.enabled:
         raise ValueError("experiment=smoke needs MLflow tracking (its report reads the runs back): drop tracking=none")

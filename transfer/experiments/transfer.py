@@ -2,19 +2,19 @@
 
 The pipeline is the library room ``transfer.sim2real``; this module reads the config (``transfer.config``'s
 ``transfer_inputs`` / ``adviser_plan``), loads the real log and composes the stages, each its own MLflow run (tag
-``stage``; the ``real`` run in the experiment, the others in ``<experiment>/stages``: ``transfer.dashboard``):
+``stage``; the ``real`` run in the experiment, the others in ``<experiment>/stages``: ``transfer.infra.dashboard``):
 
-1. ``simulate``: the simulated sessions an adviser learns from, cached under ``runs/cache/`` (``transfer.simcache``);
+1. ``simulate``: the simulated sessions an adviser learns from, cached under ``runs/cache/`` (``transfer.sim2real.simcache``);
 2. ``adviser``: GVFs for the questions learn on the sim logs, on features of signals that exist in both sim and real
-   logs; frozen, saved and registered (``transfer.advisers``); cached too, by a hash of what it was trained on;
-3. ``real``: GVFs for the same questions learn online on the real log, in one of the arms of ``transfer.arms``, which
+   logs; frozen, saved and registered (``gvf.advisers``); cached too, by a hash of what it was trained on;
+3. ``real``: GVFs for the same questions learn online on the real log, in one of the arms of ``transfer.sim2real.arms``, which
    differ in one thing: ``none`` (own features: the from-scratch baseline), ``frozen`` (own features + the frozen
    adviser's outputs, computed online on the real stream and tile coded), ``warm_start`` (own features, weights
    initialised from the adviser), ``prior`` (the adviser's prediction as a prior whose weight learns), ``ensemble``
    (own features + the outputs of several advisers from differently randomised simulations).
 
 With ``transfer.calibration.mode=loo`` and ``nested=true`` a job also makes the nested selection runs of
-``transfer.sim2real.calibration`` (``stage=real``, tag ``selection_for``), before its scoring run.
+``transfer.sim2real.calibration.plan`` (``stage=real``, tag ``selection_for``), before its scoring run.
 
 Learning speed is measured against the ideal prediction on the real log (NRMSE curves, area under them, steps to
 within 10 % of final, NRMSE after 15 s, 1, 2, 5 minutes); ``python -m transfer.report`` pairs the arms.
@@ -28,15 +28,27 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from ..config import adviser_plan, transfer_inputs
-from ..evaluation import nrmse
-from ..provenance import git_commit
-from ..sim2real import arm_topology, obtain_advisers, question_table, run_variants
-from ..sim2real.reallogs import read_real_log
-from ..sim2real.diagnostics import adviser_ids, advice, bank_summary, weight_points, zero_shot_metrics
-from ..tracking import sweep_tag
-from .common import (evaluate, learn, log_outcome, log_results, run_name, run_params, run_tags, stage_tracker,
-                     sweep_name, tracker_for, write_outputs)
+from gvf.evaluation import nrmse
+from irobot.provenance import git_commit
+from transfer.config import adviser_plan, transfer_inputs
+from transfer.experiments.common import (
+    evaluate,
+    learn,
+    log_outcome,
+    log_results,
+    run_name,
+    run_params,
+    run_tags,
+    stage_tracker,
+    sweep_name,
+    tracker_for,
+    write_outputs,
+)
+from transfer.infra.plots import plot_weights
+from transfer.infra.tracking import sweep_tag
+from transfer.sim2real import arm_topology, obtain_advisers, question_table, run_variants
+from transfer.sim2real.diagnostics import advice, adviser_ids, bank_summary, weight_points, zero_shot_metrics
+from transfer.sim2real.reallogs import read_real_log
 
 log = logging.getLogger(__name__)
 
@@ -125,7 +137,7 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
                 selection_for: str) -> dict:
     T = cfg.transfer
     base = {"real_log": path.name, "log_role": T.log_role, "selection_for": selection_for}
-    stages = stage_tracker(tracker)  # the stages and the selection runs: <experiment>/stages (transfer.dashboard)
+    stages = stage_tracker(tracker)  # the stages and the selection runs: <experiment>/stages (transfer.infra.dashboard)
     advisers, calibration = obtain_advisers(inputs, plan, stages, stage_tags(cfg, inputs, plan, "adviser", base),
                                             exclude=exclude)
     topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
@@ -165,7 +177,6 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
 def _log_mixtures(run, learned, advisers, dt: float, out_dir: Path, metrics: dict, log_name: str) -> list:
     """The weights of the arm's online combinations over time: MLflow curves (``bank/weight/<i>``,
     ``safe/weight/<i>``), the bank's settle time and top hypothesis, and a figure each."""
-    from ..plots import plot_weights
 
     files = []
     for layer, (steps, W) in learned.result.mixture_weights.items():

@@ -1,9 +1,9 @@
 """Live learning from a Create's serial port (``python -m transfer.live``).
 
 Data flows one way, as offline: bytes from the port -> the capture on disk (``.oi`` + ``.oi.times.csv``) and the
-incremental Open Interface parser (:mod:`.parser`, the offline parser of :mod:`transfer.logs.oi` applied to what has
+incremental Open Interface parser (:mod:`.parser`, the offline parser of :mod:`irobot.logs.oi` applied to what has
 arrived) -> the learning table of the experiment (``question_table``, as offline) -> the topology, one step per
-frame (:meth:`transfer.topology.Topology.online`).  So a capture replays offline (``real=oi_stream
+frame (:meth:`gvf.topology.Topology.online`).  So a capture replays offline (``real=oi_stream
 real.path=CAPTURE``) to the same predictions.
 
 Modules: :mod:`.config` (the app's schema: the main config plus ``port``, ``duration_s``, ...), :mod:`.link` (the

@@ -13,7 +13,10 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from . import config as _config  # noqa: F401  (registers the schema)
+from irobot.paths import conf_dir
+from transfer.live import config as _config  # noqa: F401  (registers the schema)
+from transfer.live.link import LinkError
+from transfer.live.session import run_session
 
 log = logging.getLogger("transfer.live")
 
@@ -34,10 +37,8 @@ def message(end) -> str:
             f"{s.get('mlflow_run_id')} {end.status}.")
 
 
-@hydra.main(config_path="../../conf", config_name="live", version_base="1.3")
+@hydra.main(config_path=str(conf_dir()), config_name="live", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from .link import LinkError
-    from .session import run_session
 
     try:
         end = run_session(cfg)

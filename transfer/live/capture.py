@@ -1,7 +1,7 @@
 """The raw capture of a live session: every byte received, as received, and when.
 
 ``<out>`` holds the bytes read from the port (frames, and any garbage the line delivered: the offline parser rejects
-and counts it as the live one did).  ``<out>.times.csv`` is the sidecar :func:`transfer.logs.oi.read_oi` reads: a
+and counts it as the live one did).  ``<out>.times.csv`` is the sidecar :func:`irobot.logs.oi.read_oi` reads: a
 ``# metadata: {json}`` line, the header ``byte_offset,t`` and one line per read -- at host time ``t`` (seconds since
 the session started, ``repr`` of a float) the bytes from ``byte_offset`` on had arrived.  Both files are flushed
 after every read, so whatever ends the session (a crash included) leaves the bytes received so far on disk.
@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Any, Mapping
 
-from transfer.logs.oi import sidecar_path
+from irobot.logs.oi import sidecar_path
 
 __all__ = ["CaptureWriter"]
 

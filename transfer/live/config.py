@@ -10,7 +10,7 @@ from typing import Optional
 
 from hydra.core.config_store import ConfigStore
 
-from ..config import Config
+from transfer.config import Config
 
 __all__ = ["LiveConfig", "BAUD", "register"]
 

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..control.loop import ControlLoop
-from ..policies import STOP
+from irobot.actions import STOP
+from transfer.control.loop import ControlLoop
 
 __all__ = ["ControlLearner", "decisions_path", "DECISION_COLUMNS"]
 

@@ -2,7 +2,7 @@
 
 The frames of a chunk (log-table rows decoded by the parser) go through the same ``question_table`` as an offline
 run (feature signals as they are, question cumulants ``target / scale`` or thresholded), then through
-:meth:`transfer.topology.Topology.online`, one step per frame in arrival order.  Every step is timed: a step slower
+:meth:`gvf.topology.Topology.online`, one step per frame in arrival order.  Every step is timed: a step slower
 than the stream period is counted (and reported by the session); nothing is skipped to catch up -- frames wait in the
 session's queue (the safety checks do not wait for learning: :mod:`.reader`).  If a step fails, the predictions of
 the steps before it are kept, so :attr:`LiveLearner.predictions` always holds one row per step counted.
@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from ..sim2real import question_table
+from transfer.sim2real import question_table
 
 __all__ = ["LiveLearner"]
 

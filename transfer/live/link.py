@@ -20,7 +20,7 @@ import time
 
 import serial
 
-from sim import oi_commands as oc
+from irobot.oi import commands as oc
 
 __all__ = ["RobotLink", "LinkError"]
 

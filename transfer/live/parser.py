@@ -1,11 +1,11 @@
-"""Incremental parsing of the Open Interface stream: :func:`transfer.logs.oi.scan_frames` on what has arrived.
+"""Incremental parsing of the Open Interface stream: :func:`irobot.logs.oi.scan_frames` on what has arrived.
 
 The offline parser scans a whole capture left to right; its decision at a header byte (accept the frame, or move on
 one byte) depends only on the bytes of that candidate frame ``[19][n] ... [checksum]``, i.e. on ``n + 3`` bytes.
 So a scan of the bytes received so far makes the offline decisions exactly up to the first candidate header
 whose frame is not complete yet (its ``n`` byte, or its last byte, has not arrived); :class:`StreamParser` commits
 the frames before that point, keeps the rest for the next read, and the frames a live session learns on are exactly
-the frames :func:`transfer.logs.oi.read_oi` finds in its capture.  (A header at most ``3 + 255`` bytes before the
+the frames :func:`irobot.logs.oi.read_oi` finds in its capture.  (A header at most ``3 + 255`` bytes before the
 end of the data holds frames back until its candidate is complete: at worst a few frames of latency, never a frame
 lost or invented.)
 
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from transfer.logs.derive import unwrap_counter, wrap_counter
-from transfer.logs.oi import HEADER, PACKETS, ScanResult, decode_frames, scan_frames
+from irobot.logs.derive import unwrap_counter, wrap_counter
+from irobot.logs.oi import HEADER, PACKETS, ScanResult, decode_frames, scan_frames
 
 __all__ = ["StreamParser", "Chunk"]
 
@@ -114,7 +114,7 @@ class StreamParser:
     def flags(self, chunk: Chunk, columns: tuple[str, ...]) -> np.ndarray:
         """``(frames, columns)`` booleans read from the frames' bytes: a bit of a bit packet (``bump_left``: packet
         7 bit 1), or a packet's value != 0 (``cliff_left``: packet 9); False where a frame's layout lacks the packet.
-        The same bits :func:`transfer.logs.oi.decode_frames` gives, without building a table."""
+        The same bits :func:`irobot.logs.oi.decode_frames` gives, without building a table."""
         scan = chunk.scan
         out = np.zeros((scan.n_frames, len(columns)), dtype=bool)
         if not scan.n_frames:

@@ -28,9 +28,9 @@ import time
 
 import numpy as np
 
-from .capture import CaptureWriter
-from .link import LinkError, RobotLink
-from .parser import Chunk, StreamParser
+from transfer.live.capture import CaptureWriter
+from transfer.live.link import LinkError, RobotLink
+from transfer.live.parser import Chunk, StreamParser
 
 __all__ = ["StreamReader", "StreamSilent", "HAZARDS"]
 

@@ -3,7 +3,7 @@
 Set-up: the port (pyserial, baud from the robot; opened first, so that a wrong port fails at once), the advisers
 (cache, training, or ``adviser.uri``, as offline), the real topology of the experiment (``transfer.sim2real.arm_topology``, as
 offline), then Start, Safe and Stream for exactly the packets the experiment's signals come from
-(:data:`transfer.logs.schema.FIELDS` gives each signal's packet), plus packets 7 (bumps, wheel drops) and 9-12
+(:data:`irobot.logs.schema.FIELDS` gives each signal's packet), plus packets 7 (bumps, wheel drops) and 9-12
 (cliffs) when it drives, for the safety stop.
 
 The loop runs in two threads.  The reader (:class:`.reader.StreamReader`) reads what has arrived, appends it to the
@@ -53,17 +53,24 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from ..config import adviser_plan, transfer_inputs
-from ..sim2real import arm_topology, obtain_advisers, question_table
-from ..tracking import tracker_from
-from ..logs.oi import STREAM_PERIOD_S
-from ..logs.schema import FIELDS
-from .capture import CaptureWriter
-from .config import BAUD
-from .learner import LiveLearner
-from .link import LinkError, RobotLink
-from .parser import StreamParser
-from .reader import StreamReader
+from irobot.logs.oi import STREAM_PERIOD_S
+from irobot.logs.schema import FIELDS
+from sim.behaviour import make_behaviour
+from sim.config import BEHAVIOUR_CONFIGS, CONF_DIR
+from transfer.config import adviser_plan, transfer_inputs
+from transfer.control.arm import learning_columns
+from transfer.control.loop import ControlLoop
+from transfer.control.reflex import Reflex
+from transfer.infra.tracking import tracker_from
+from transfer.live.capture import CaptureWriter
+from transfer.live.config import BAUD
+from transfer.live.control import ControlLearner, decisions_path
+from transfer.live.learner import LiveLearner
+from transfer.live.link import LinkError, RobotLink
+from transfer.live.parser import StreamParser
+from transfer.live.reader import HAZARDS, StreamReader
+from transfer.sim2real import arm_topology, obtain_advisers, question_table
+from transfer.sim2real.questions import signal_sources
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +97,6 @@ def predictions_path(capture: str | Path) -> Path:
 
 def stream_packets(cfg, drive: bool) -> list[int]:
     """The packet ids the experiment's signals come from (in id order), plus the safety packets when driving."""
-    from ..sim2real.questions import signal_sources
 
     T = cfg.transfer
     names = [c for n in [s.name for s in T.features.signals] + [q.target for q in T.questions]
@@ -131,8 +137,6 @@ def _behaviour(cfg):
     if cfg.reflex.name != "none" and cfg.behaviour not in _CLOSED_LOOP:
         raise ValueError(f"reflex={cfg.reflex.name}: a reflex takes over from a closed-loop behaviour "
                          f"({list(_CLOSED_LOOP)}), not from behaviour={cfg.behaviour} (a fixed schedule)")
-    from sim.behaviour import make_behaviour
-    from sim.config import BEHAVIOUR_CONFIGS, CONF_DIR
 
     node = cfg.sim.behaviour if cfg.sim is not None and cfg.sim.behaviour.name == cfg.behaviour else \
         OmegaConf.load(Path(CONF_DIR) / "sim" / "behaviour" / f"{cfg.behaviour}.yaml")
@@ -151,7 +155,6 @@ def _schedule(cfg, beh):
 
 def _stop_on(cfg) -> tuple:
     """The hazards that stop the driving robot: ``control.live_stop_on``, or all of them (as without a reflex)."""
-    from .reader import HAZARDS
 
     chosen = OmegaConf.select(cfg, "control.live_stop_on")
     return HAZARDS if chosen is None else tuple(chosen)
@@ -159,9 +162,6 @@ def _stop_on(cfg) -> tuple:
 
 def _closed_loop(cfg, topo, hordes, beh, link, out: Path):
     """The learner of a closed-loop session: the control loop (the reflex of ``reflex=``), sending from this thread."""
-    from ..control.loop import ControlLoop
-    from ..control.reflex import Reflex
-    from .control import ControlLearner, decisions_path
 
     rdef = OmegaConf.to_object(cfg.reflex)
     reflex = Reflex(rdef, STREAM_PERIOD_S, np.random.default_rng([int(cfg.seed), 0x7EF1E7]),
@@ -180,7 +180,6 @@ def _learning_setup(cfg, tracker):
     if plan.calibration.mode == "loo":
         raise ValueError("transfer.calibration.mode=loo leaves the scored log out of the calibration, and a live "
                          "session scores no log: use mode=all (calibrated on every log of transfer.calibration.logs)")
-    from ..control.arm import learning_columns
 
     # the learning table's columns from the signal names alone (feature signals, cumulants, rho of off-policy
     # questions): every target needs a schema range or a threshold (offline the range comes from the whole log)
@@ -601,7 +600,6 @@ def _finish(cfg, session: _Session, link: RobotLink, out: Path) -> None:
         saved.append(cfg_path)
     closed = hasattr(session.learner, "loop")
     if closed:
-        from .control import decisions_path
 
         if attempt("close the decisions", session.learner.close):
             saved.append(decisions_path(out))

@@ -6,11 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from .fetch import DEFAULT_ROOT, FetchError, available_datasets, fetch
-from .loader import BUILTIN_FORMATS, load_log, save_log
-from .mapping import available_mappings
-from .schema import LogFormatError
-from .summary import describe
+from irobot.logs.fetch import DEFAULT_ROOT, FetchError, available_datasets, fetch
+from irobot.logs.loader import BUILTIN_FORMATS, load_log, save_log
+from irobot.logs.mapping import available_mappings
+from irobot.logs.schema import LogFormatError
+from irobot.logs.summary import describe
 
 _FORMAT_HELP = (f"a built-in format ({', '.join(BUILTIN_FORMATS)}), a mapping in conf/real "
                 f"({', '.join(available_mappings()) or 'none'}) or the path of a mapping file (PATH.yaml, "
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
                                      raise_errors=False)
             print(describe(table, report, args.format or report.metadata.get("source_format") or "?"))
             if args.plot:
-                from .plot import plot_log
+                from transfer.logs.plot import plot_log
 
                 plot_log(table, args.plot, title=str(args.path))
                 print(f"plot:      {args.plot}")

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .schema import FIELDS
+from irobot.logs.schema import FIELDS
+from transfer.infra.plots import save_figure
 
 __all__ = ["plot_log"]
 
@@ -49,8 +50,6 @@ def plot_log(table: pd.DataFrame, path: str | Path, title: str = "") -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ..plots import save_figure
 
     t = table["t"].to_numpy(float)
     signals = _columns(table, lambda f: f.dtype == "uint16")

@@ -18,13 +18,20 @@ compose it; neither imports the other, and nothing here reads a Hydra config (``
 ``topology``        the arm's topology on the real stream: frozen adviser layers, the real GVFs (warm start, prior)
 ==================  =================================================================================================
 """
-from .calibration import CalibrationPlan, CalibrationRecord, calibrate_sim, calibration_variants
-from .inputs import AdviserPlan, TransferInputs, Variation
-from .questions import Question, QuestionRow, question_column, question_groups, question_table, rho_column
-from .sessions import simulate_sessions, vary_session
-from .sources import obtain_advisers, run_variants, trains
-from .topology import ArmTopology, arm_topology
-from .training import train_adviser
+from transfer.sim2real.calibration.plan import CalibrationPlan, CalibrationRecord, calibrate_sim, calibration_variants
+from transfer.sim2real.inputs import AdviserPlan, TransferInputs, Variation
+from transfer.sim2real.questions import (
+           Question,
+           QuestionRow,
+           question_column,
+           question_groups,
+           question_table,
+           rho_column,
+)
+from transfer.sim2real.sessions import simulate_sessions, vary_session
+from transfer.sim2real.sources import obtain_advisers, run_variants, trains
+from transfer.sim2real.topology import ArmTopology, arm_topology
+from transfer.sim2real.training import train_adviser
 
 __all__ = ["TransferInputs", "AdviserPlan", "Variation", "Question", "question_column", "question_groups",
            "question_table", "QuestionRow", "rho_column", "simulate_sessions", "vary_session", "CalibrationPlan",

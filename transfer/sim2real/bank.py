@@ -4,7 +4,7 @@ The simulator is good enough for each scene, but no single adviser covers the sc
 wall distance must be right to ~2 cm, and it differs between logs, while the robot's own parameters are shared.  So
 the bank trains one adviser per scene hypothesis -- the product of ``scenes`` (dotted settings of the sim config,
 ``*`` for every item of a list: ``arena.walls.*.distance``) and ``arenas`` (``conf/sim/arena`` files) -- in the same
-(calibrated) robot, and the real stream decides online which hypothesis predicts it (``transfer.mixture.Hedge``).
+(calibrated) robot, and the real stream decides online which hypothesis predicts it (``gvf.mixture.Hedge``).
 
 Beyond that grid, ``also`` lists hypotheses one by one, each a dict of an ``arena`` and/or a ``behaviour``
 (``conf/sim/behaviour`` files) and dotted settings: other behaviours and arenas than the real protocol's (a robot
@@ -24,6 +24,10 @@ import logging
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence
 
+from omegaconf import OmegaConf
+
+from sim.config import CONF_DIR
+
 log = logging.getLogger(__name__)
 
 __all__ = ["Combine", "BankPlan", "hypotheses", "apply_hypothesis", "hypothesis_label"]
@@ -33,7 +37,7 @@ NAMED = ("arena", "behaviour")  # hypothesis keys that name a conf/sim/<group>/<
 
 @dataclass
 class Combine:
-    """Settings of one online combination (``transfer.topology.MixtureDef``)."""
+    """Settings of one online combination (``gvf.topology.MixtureDef``)."""
 
     eta: float | str = 1.0  # > 0, or "adaptive" (AdaHedge)
     pool: str = "all"
@@ -103,9 +107,6 @@ def _targets(node: dict, path: str) -> list[tuple]:
 
 def apply_hypothesis(node: dict, hyp: dict, variation: Sequence) -> tuple[dict, list]:
     """The sim config of one hypothesis (a deep copy), and the session variation without the settings it owns."""
-    from omegaconf import OmegaConf
-
-    from sim.config import CONF_DIR
 
     node = copy.deepcopy(node)
     owned = set()

@@ -4,7 +4,7 @@
   for an ensemble; the bank's online-weighted prediction for the bank arms) -- against the same ideal and mask as the
   real GVFs' learning curves, normalised as they are: ``adviser/zero_shot_nrmse/<gvf>``.
 * **An online signal that needs no ideal**: the RMS of the advice's TD errors over the first seconds, as a share of
-  b times the cumulant's range (``transfer.evaluation.td_error_ratio``): ``adviser/td_error_<s>s/<gvf>``.  A user can
+  b times the cumulant's range (``gvf.evaluation.td_error_ratio``): ``adviser/td_error_<s>s/<gvf>``.  A user can
   read it on the robot before any return has completed.
 * **The bank's weights** over time (``bank/weight/<i>`` MLflow curves), the hypothesis on top at the end, and how
   fast the weights settled: ``bank/settle_s``, the time after which the member on top no longer changes.
@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..evaluation import nrmse, td_error_ratio
+from gvf.evaluation import nrmse, td_error_ratio
 
 __all__ = ["advice", "zero_shot_metrics", "adviser_ids", "settle_step", "bank_summary", "weight_points"]
 

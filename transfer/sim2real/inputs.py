@@ -6,13 +6,51 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import List, Optional
 
-from ..arms import Arm
-from ..topology import FeaturesDef, LearnerDef
-from .bank import BankPlan
-from .calibration import CalibrationPlan
-from .questions import Question
+from gvf.topology import FeaturesDef, LearnerDef
+from transfer.sim2real.arms import Arm
+from transfer.sim2real.bank import BankPlan
+from transfer.sim2real.questions import Question
 
-__all__ = ["TransferInputs", "AdviserPlan", "Variation"]
+__all__ = ["TransferInputs", "AdviserPlan", "CalibrationPlan", "Variation", "MODES", "OBJECTIVES"]
+
+MODES = ("none", "loo", "all")
+OBJECTIVES = ("statistics", "prediction")  # transfer.sim2real.calibration.objectives
+
+
+@dataclass
+class CalibrationPlan:
+    """``transfer.calibration`` resolved: the mode, the pool of real logs, the search's budget/seed/parallelism, the
+    pool's CSV mapping (None for self-describing formats), the cache folder, whether to run nested selection runs, and
+    the objective (with the ``prediction`` objective's inputs: ``questions``, ``features``, ``learner``,
+    ``feature_defaults``, ``eps_tail`` as plain values)."""
+
+    mode: str = "none"
+    logs: List[Path] = field(default_factory=list)
+    budget: int = 60
+    seed: int = 0
+    n_jobs: int = 1
+    max_s: Optional[float] = None
+    mapping: Optional[dict] = None
+    cache_dir: Path = Path("runs/cache/calibrations")
+    nested: bool = False
+    objective: str = "statistics"
+    prediction: Optional[dict] = None
+
+    def label(self) -> str:
+        """What the calibration adds to the simulator domain's name: ``calibrated-<mode>`` (``-prediction`` for that
+        objective), so the report keeps the objectives apart."""
+        return f"calibrated-{self.mode}" + ("-prediction" if self.objective == "prediction" else "")
+
+    def check(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"transfer.calibration.mode: '{self.mode}' (expected none, loo or all)")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"transfer.calibration.objective: '{self.objective}' (expected statistics or prediction)")
+        if self.mode != "none" and self.objective == "prediction" and not (self.prediction or {}).get("questions"):
+            raise ValueError("transfer.calibration.objective=prediction: no questions for the adviser it trains "
+                             "(transfer.questions)")
+        if self.mode != "none" and not self.logs:
+            raise ValueError("transfer.calibration.logs: no logs to calibrate on (give the pool of real logs)")
 
 
 @dataclass

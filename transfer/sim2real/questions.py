@@ -1,7 +1,7 @@
 """The questions of a transfer run and the learning table of a log: the feature signals as they are, one cumulant
 column per question (``target / scale``, or ``target > threshold`` as 0/1 for a boolean question) and, for questions
 about a target policy other than the behaviour (off-policy), one column of importance-sampling ratios per policy:
-``rho/<policy>`` = pi(A_t | S_t) / mu(A_t | S_t) over the log's ``action`` and ``mu`` columns (:mod:`transfer.policies`).
+``rho/<policy>`` = pi(A_t | S_t) / mu(A_t | S_t) over the log's ``action`` and ``mu`` columns (:mod:`gvf.policies`).
 
 A log without ``action`` / ``mu`` (every real log so far, the spin behaviours' simulated logs) serves on-policy
 questions only; an off-policy question on it is refused, naming the question, its policy and the log.
@@ -24,8 +24,10 @@ from typing import List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..policies import Policy, PolicyError, load_policy, rho as policy_rho
-from ..topology import FeaturesDef, GroupDef
+from gvf.policies import Policy, PolicyError, load_policy
+from gvf.policies import rho as policy_rho
+from gvf.topology import FeaturesDef, GroupDef
+from irobot.logs.schema import FIELDS, LogFormatError
 
 __all__ = ["Question", "question_column", "question_groups", "question_table", "question_policy", "rho_column",
            "QuestionRow", "DERIVED", "signal_sources"]
@@ -111,7 +113,6 @@ def _check_off_policy(log_table, questions: Sequence[Question], source: str) -> 
         return
     missing = [c for c in ("action", "mu") if c not in log_table.columns]
     if missing:
-        from transfer.logs.schema import LogFormatError
 
         q = off[0]
         raise LogFormatError(
@@ -125,7 +126,6 @@ def _check_off_policy(log_table, questions: Sequence[Question], source: str) -> 
 def question_table(log_table, questions: Sequence[Question], features: FeaturesDef, source: str) -> tuple[dict, dict]:
     """The learning table (feature signals + one cumulant column per question + one ``rho/<policy>`` column per
     target policy of an off-policy question) and the ranges of its feature and cumulant columns."""
-    from transfer.logs.schema import FIELDS, LogFormatError
 
     need = [s.name for s in features.signals] + [q.target for q in questions]
     log_table = _with_derived(log_table, need)

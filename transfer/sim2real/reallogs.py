@@ -10,7 +10,9 @@ import logging
 from pathlib import Path
 from typing import Optional, Sequence
 
-from ..provenance import content_hash
+from irobot.logs import load_log
+from irobot.logs.loader import EXTENSIONS
+from irobot.provenance import content_hash
 
 log = logging.getLogger(__name__)
 
@@ -21,8 +23,6 @@ def read_real_log(path: Path, node: Optional[dict], max_s: Optional[float] = Non
     """``(table, report)`` of the log at ``path``, read through the ``real`` config ``node`` (a CSV mapping with
     ``options``, or ``{"format": ...}``); an OI capture, a bag or a Parquet file is read as what it is whatever CSV
     mapping the node names.  ``max_s``: keep the first seconds only."""
-    from transfer.logs import load_log
-    from transfer.logs.loader import EXTENSIONS
 
     path = Path(path)
     node = dict(node or {})

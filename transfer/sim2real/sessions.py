@@ -1,4 +1,4 @@
-"""The simulated sessions an adviser learns from: the arm's simulator, varied per seed, cached (``transfer.simcache``)."""
+"""The simulated sessions an adviser learns from: the arm's simulator, varied per seed, cached (``transfer.sim2real.simcache``)."""
 from __future__ import annotations
 
 import copy
@@ -7,9 +7,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..simcache import sim_key, simulate_cached
-from ..tracking import flatten
-from .inputs import AdviserPlan, Variation
+from transfer.infra.tracking import flatten
+from transfer.sim2real.inputs import AdviserPlan, Variation
+from transfer.sim2real.simcache import sim_key, simulate_cached
 
 __all__ = ["check_variation", "vary_session", "session_seed", "simulate_sessions"]
 
@@ -32,7 +32,7 @@ def check_variation(node: dict, variation: Sequence[Variation | dict]) -> None:
             raise ValueError(
                 f"transfer.session_variation varies {path}, which the domain '{domain.get('name', '?')}' fixes by its "
                 f"scene ({key} = {scene[key]}): remove one of them (drop {path} from transfer.session_variation, or "
-                f"use a domain without `scene: {{{key}: ...}}`, e.g. a robot domain written by sim.calibrate)")
+                f"use a domain without `scene: {{{key}: ...}}`, e.g. a robot domain written by transfer.sim2real.calibration)")
 
 
 def vary_session(node: dict, variation: Sequence[Variation | dict], seed: int) -> dict:

@@ -5,21 +5,21 @@ on what ``plan.source`` names -- simulated sessions in the arm's (calibrated) si
 Whatever real log the advisers' pipeline reads -- to calibrate their simulator, or to learn from -- is recorded
 (:class:`CalibrationRecord`: its ``logs_read`` become the run's tag ``calibration_logs``), and leave-one-log-out
 leaves the scored log out of both, by content (:func:`transfer.sim2real.reallogs.without`); :func:`run_variants` adds
-the nested selection runs for both (``transfer.sim2real.calibration``)."""
+the nested selection runs for both (``transfer.sim2real.calibration.plan``)."""
 from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
 from typing import Optional, Sequence
 
-from ..advisers import load_adviser
-from ..provenance import content_hash
-from .bank import apply_hypothesis, hypothesis_label
-from .calibration import CalibrationRecord, calibrate_sim, calibration_variants
-from .inputs import AdviserPlan, TransferInputs
-from .reallogs import read_real_log, without
-from .sessions import simulate_sessions
-from .training import train_adviser
+from irobot.provenance import content_hash
+from transfer.sim2real.adviser_store import load_adviser
+from transfer.sim2real.bank import apply_hypothesis, hypothesis_label
+from transfer.sim2real.calibration.plan import CalibrationRecord, calibrate_sim, calibration_variants
+from transfer.sim2real.inputs import AdviserPlan, TransferInputs
+from transfer.sim2real.reallogs import read_real_log, without
+from transfer.sim2real.sessions import simulate_sessions
+from transfer.sim2real.training import train_adviser
 
 __all__ = ["obtain_advisers", "trains", "run_variants"]
 

@@ -1,6 +1,6 @@
 """The arm's topology on the real stream (Fig. 6): the frozen advisers (alpha = 0) whose outputs are features, then the
 real GVFs over their own features (+ the tile-coded adviser outputs; warm-started from the adviser; with the adviser's
-prediction as a prior), as the arm (``transfer.arms``) says."""
+prediction as a prior), as the arm (``transfer.sim2real.arms``) says."""
 from __future__ import annotations
 
 import copy
@@ -9,9 +9,9 @@ from typing import Sequence
 
 import numpy as np
 
-from ..topology import FeatureSignal, LayerDef, MixtureDef, Topology, gvf_name
-from .inputs import TransferInputs
-from .questions import question_groups
+from gvf.topology import FeatureSignal, LayerDef, MixtureDef, Topology, gvf_name
+from transfer.sim2real.inputs import TransferInputs
+from transfer.sim2real.questions import question_groups
 
 __all__ = ["ArmTopology", "arm_topology"]
 

@@ -1,19 +1,21 @@
 """An adviser: the questions learned on simulated sessions (one stream per session) with the advisers' own learner,
-then frozen, saved, logged and registered (``transfer.advisers``).  Cached by what it learned from and how."""
+then frozen, saved, logged and registered (``gvf.advisers``).  Cached by what it learned from and how."""
 from __future__ import annotations
 
 import logging
+from dataclasses import asdict
 from pathlib import Path
 from typing import Optional
 
-from ..advisers import Adviser, log_adviser
-from ..locks import locked
-from ..provenance import code_version, git_commit
-from ..simcache import sim_key
-from ..topology import LayerDef, Topology
-from ..tracking import flatten
-from .inputs import AdviserPlan, TransferInputs
-from .questions import question_groups, question_table
+from gvf.advisers import Adviser
+from gvf.topology import LayerDef, Topology
+from irobot.provenance import code_version, git_commit
+from transfer.infra.locks import locked
+from transfer.infra.tracking import flatten
+from transfer.sim2real.adviser_store import log_adviser
+from transfer.sim2real.inputs import AdviserPlan, TransferInputs
+from transfer.sim2real.questions import question_groups, question_table
+from transfer.sim2real.simcache import sim_key
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +45,6 @@ def train_adviser(inputs: TransferInputs, plan: AdviserPlan, sim_tables: list, m
                                        f"simulated session {i}")
         learn_tables.append(table)
     topo = adviser_topology(inputs, plan, learn_tables, ranges)
-    from dataclasses import asdict
 
     akey = sim_key({"layer": topo.describe(), "learner": asdict(plan.learner), "sims": [k for _, k in sim_tables],
                     "member": member, "code": code_version()})
@@ -56,7 +57,6 @@ def train_adviser(inputs: TransferInputs, plan: AdviserPlan, sim_tables: list, m
 
 
 def _train_and_log(inputs, plan, topo, learn_tables, folder, akey, member, tracker, run_name, tags) -> Adviser:
-    from dataclasses import asdict
 
     with tracker.run(f"{run_name}-{akey}", {**(tags or {}), "stage": "adviser", "adviser_key": akey}) as run:
         run.log_params(flatten({"adviser": {"learner": asdict(plan.learner)}}))

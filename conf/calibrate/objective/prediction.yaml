@@ -1,5 +1,5 @@
 # objective=prediction (short for calibrate/objective=prediction): the zero-shot NRMSE on each calibration log of an
-# adviser trained on the simulated session (sim/calibrate/objectives/prediction.py documents it).
+# adviser trained on the simulated session (transfer/sim2real/calibration/objectives/prediction.py documents it).
 # The questions, features, learner and session are the experiment's (transfer.questions, transfer.features,
 # adviser.learner, features.*, evaluation.eps_tail, transfer.sim_duration_s); null here = take them from the experiment.
 name: prediction

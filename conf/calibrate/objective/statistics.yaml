@@ -1,5 +1,5 @@
 # calibrate/objective=statistics (the default): signal statistics of the light-bump spin, real vs simulated
-# (sim/calibrate/objectives/statistics.py documents it).  Override e.g. calibrate.objective.weights.acf=0.5.
+# (transfer/sim2real/calibration/objectives/statistics.py documents it).  Override e.g. calibrate.objective.weights.acf=0.5.
 name: statistics
 signals: [light_bump_left_signal, light_bump_front_left_signal, light_bump_center_left_signal,
           light_bump_center_right_signal, light_bump_front_right_signal, light_bump_right_signal]

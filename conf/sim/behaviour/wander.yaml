@@ -1,5 +1,5 @@
 # Drive forward, turn by random amounts, back off from a bump (or a cliff bit) and turn away: a stochastic policy
-# over the discrete actions (transfer/policies.py) with known probabilities; every packet logs `action` and `mu`, the
+# over the discrete actions (gvf/policies.py) with known probabilities; every packet logs `action` and `mu`, the
 # probability it was drawn with (1 when forced).  Probabilities are per packet (15 ms).  For varied data and for
 # off-policy questions ("will I bump if I keep driving forward?", conf/policy/forward.yaml).
 name: wander

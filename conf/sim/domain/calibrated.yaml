@@ -1,6 +1,6 @@
-# Calibrated simulator domain `calibrated`: written by `python -m sim.calibrate` (sim/calibrate.py) at 2026-12-16T04:05:25+00:00.
+# Calibrated simulator domain `calibrated`: written by `python -m transfer.calibrate` (transfer/sim2real/calibration.py) at 2026-12-16T04:05:25+00:00.
 # git commit c67a6bc055d9bde2cb1101e8cef774a372a66d17
-# command: python -m sim.calibrate experiment=lightbump_transfer real.path=runs/data/clemson-roomba/LightBump_R3_wall_1.txt,runs/data/clemson-roomba/LightBump_R6_wall_1.txt budget=120 seed=0 n_jobs=2 out=conf/sim/domain/calibrated.yaml plot=benchmarks/results/calibration_overlay.png calibrate.evaluate_on=[runs/data/clemson-roomba/LightBump_R3_wall_1.txt,runs/data/clemson-roomba/LightBump_R3_corner_1.txt,runs/data/clemson-roomba/LightBump_R6_wall_1.txt,runs/data/clemson-roomba/LightBump_R6_wall_2.txt,runs/data/clemson-roomba/LightBump_R6_corner_1.txt] progress=false
+# command: python -m transfer.calibrate experiment=lightbump_transfer real.path=runs/data/clemson-roomba/LightBump_R3_wall_1.txt,runs/data/clemson-roomba/LightBump_R6_wall_1.txt budget=120 seed=0 n_jobs=2 out=conf/sim/domain/calibrated.yaml plot=benchmarks/results/calibration_overlay.png calibrate.evaluate_on=[runs/data/clemson-roomba/LightBump_R3_wall_1.txt,runs/data/clemson-roomba/LightBump_R3_corner_1.txt,runs/data/clemson-roomba/LightBump_R6_wall_1.txt,runs/data/clemson-roomba/LightBump_R6_wall_2.txt,runs/data/clemson-roomba/LightBump_R6_corner_1.txt] progress=false
 # real logs it was fitted to (sha256):
 #   LightBump_R6_wall_1.txt  811ae5009aab898cbb771b3f1c646f221b6aaad25ffb5df422cb5f69a7b050ab
 #   LightBump_R3_wall_1.txt  c99e6943e231d62b239ce4bb5115243a5d5ee428d396431442176578de823a11
@@ -39,7 +39,7 @@
 # Edited by hand (h/calib2) into a robot domain: the `scene: {}` this calibration
 # wrote (one wall fitted jointly to both logs, CAL_VERSION 1) is removed, so that the wall is the arena's or the session
 # variation's (lightbump_transfer varies it; a domain's scene and the variation may not name one setting).  The robot
-# parameters below are unchanged.  `python -m sim.calibrate` now fits the robot jointly and
+# parameters below are unchanged.  `python -m transfer.calibrate` now fits the robot jointly and
 # the wall per log, writing a robot domain (default out=conf/sim/domain/calibrated_robot.yaml).
 name: calibrated
 reflectance: {beige_tile: 0.8, black_tile: 0.14, black_tape: 0.05, blue_tape: 0.45, white_wall: 0.85, cardboard: 0.6, white_plastic: 0.8,

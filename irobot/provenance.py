@@ -1,0 +1,75 @@
+"""Where a result came from: the code version and the content of the input files.
+
+* :func:`git_commit` -- ``git rev-parse HEAD`` of the checkout, or "unknown";
+* :func:`code_version` -- the commit plus a hash of the package sources (``transfer/``, ``sim/``: every ``.py`` and
+  ``.urdf``), so an uncommitted edit is a different version too; ``"<commit>+<hash>"``, with ``-dirty`` when the
+  sources differ from the commit's;
+* :func:`content_hash` -- the sha256 of a file's bytes, or of a folder's files (relative names and bytes), so a log
+  rewritten in place under the same name is a different input.
+
+Hashes are cached per (path, size, mtime) within a process: a sweep hashes each log once.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import subprocess
+from pathlib import Path
+
+__all__ = ["git_commit", "code_version", "content_hash", "SOURCE_DIRS"]
+
+ROOT = Path(__file__).resolve().parents[1]
+SOURCE_DIRS = ("irobot", "sim", "gvf", "transfer")
+_SOURCE_SUFFIXES = (".py", ".urdf", ".msg")
+
+
+def _git(*args: str) -> str | None:
+    try:
+        return subprocess.run(["git", *args], capture_output=True, text=True, check=True, cwd=ROOT).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str:
+    """``git rev-parse HEAD`` of the repository, or "unknown" (no git, or no commit yet)."""
+    return _git("rev-parse", "HEAD") or "unknown"
+
+
+def _sources_hash() -> str:
+    h = hashlib.sha256()
+    for d in SOURCE_DIRS:
+        for p in sorted((ROOT / d).rglob("*")):
+            if p.is_file() and p.suffix in _SOURCE_SUFFIXES and "__pycache__" not in p.parts:
+                h.update(str(p.relative_to(ROOT)).encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()[:12]
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """``<commit>[-dirty]+<sources hash>``: changes with any edit of the package sources, committed or not."""
+    dirty = _git("status", "--porcelain", "--", *SOURCE_DIRS)
+    return f"{git_commit()[:12]}{'-dirty' if dirty else ''}+{_sources_hash()}"
+
+
+@functools.lru_cache(maxsize=256)
+def _hash_file(path: str, size: int, mtime_ns: int) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def content_hash(path) -> str:
+    """sha256 of a file's bytes, or of a folder's files (names relative to it, and bytes), hex."""
+    p = Path(path)
+    if p.is_file():
+        st = p.stat()
+        return _hash_file(str(p.resolve()), st.st_size, st.st_mtime_ns)
+    if p.is_dir():
+        h = hashlib.sha256()
+        for f in sorted(x for x in p.rglob("*") if x.is_file() and not x.name.endswith(".lock")):
+            h.update(str(f.relative_to(p)).encode() + b"\0" + content_hash(f).encode())
+        return h.hexdigest()
+    raise FileNotFoundError(f"content_hash: no file or folder at {p}")

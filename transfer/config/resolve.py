@@ -1,0 +1,101 @@
+"""A composed config resolved into the transfer pipeline's typed inputs, once, for the offline experiment and the
+live loop alike (:func:`transfer_inputs`, :func:`adviser_plan`): below this nothing reads the config."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from transfer.sim2real import AdviserPlan, CalibrationPlan, TransferInputs
+from transfer.sim2real.arms import get_arm
+from transfer.sim2real.bank import BankPlan, Combine, hypotheses
+from transfer.sim2real.sessions import check_variation
+
+__all__ = ["transfer_inputs", "adviser_plan"]
+
+
+def transfer_inputs(cfg):
+    """The :class:`transfer.sim2real.TransferInputs` of a composed config: the arm (resolved once), the questions, the
+    real GVFs' features and learner (plain dataclasses, not config nodes)."""
+
+    if not cfg.transfer.questions:
+        raise ValueError("transfer.questions: no questions")
+    return TransferInputs(setting=str(cfg.transfer.setting), arm=get_arm(cfg.adviser.arm),
+                          questions=list(OmegaConf.to_object(cfg.transfer.questions)),
+                          features=OmegaConf.to_object(cfg.transfer.features), learner=OmegaConf.to_object(cfg.learner),
+                          feature_defaults=OmegaConf.to_container(cfg.features), adviser_tiles=int(cfg.adviser.tiles))
+
+
+def adviser_plan(cfg, arm=None):
+    """The :class:`transfer.sim2real.AdviserPlan` of a composed config: how many advisers the arm needs, from where
+    (``adviser.uri``, else trained in the arm's simulator domain: ``sim.domain``, or ``ensemble_domain`` for the
+    ensemble), the sessions, their variation, the advisers' learner, the calibration."""
+
+    arm = arm or get_arm(cfg.adviser.arm)
+    T, A = cfg.transfer, cfg.adviser
+    bank = None
+    if arm.bank:
+
+        B = OmegaConf.to_object(A.bank)
+        for name in ("combine", "safe"):
+            eta = getattr(B, name).eta
+            if eta != "adaptive" and not (isinstance(eta, (int, float)) and not isinstance(eta, bool) and eta > 0):
+                raise ValueError(f"adviser.bank.{name}.eta: expected a number > 0 or 'adaptive', got {eta!r}")
+        bank = BankPlan(hypotheses=hypotheses(B.scenes, B.arenas, B.also), combine=Combine(**vars(B.combine)),
+                        safe=Combine(**vars(B.safe)), scratch_prior=float(B.scratch_prior))
+    n = int(A.ensemble_size) if arm.n_advisers == "ensemble_size" else len(bank.hypotheses) \
+        if arm.n_advisers == "bank" else int(arm.n_advisers)
+    sim, domain_name = None, ""
+    if arm.sim_domain is not None and cfg.sim is not None:
+        if arm.sim_domain == "ensemble" and cfg.ensemble_domain is None:
+            raise ValueError(f"adviser={arm.name} needs `ensemble_domain` (a conf/sim/domain profile with randomize "
+                             "ranges)")
+        domain = cfg.ensemble_domain if arm.sim_domain == "ensemble" else cfg.sim.domain
+        sim = OmegaConf.to_container(cfg.sim, resolve=True)
+        sim["domain"] = OmegaConf.to_container(domain, resolve=True)
+        domain_name = str(sim["domain"].get("name", ""))
+    variation = list(OmegaConf.to_object(T.session_variation))
+    if sim is not None:
+        check_variation(sim, variation)  # a domain's scene and the session variation must not name one setting
+    C = T.calibration
+    mapping = OmegaConf.to_container(cfg.real, resolve=True) if cfg.get("real") is not None else None
+    calibration = CalibrationPlan(mode=str(C.mode), logs=[Path(p) for p in C.logs], budget=int(C.budget),
+                                  seed=int(C.seed), n_jobs=int(C.n_jobs), max_s=C.max_s,
+                                  mapping=mapping if mapping and "options" in mapping else None,
+                                  cache_dir=Path(cfg.paths.cache) / "calibrations", nested=bool(C.nested),
+                                  objective=str(C.objective),
+                                  # what the prediction objective's adviser learns: this experiment's questions,
+                                  # features and the advisers' learner, scored with the evaluation's mask
+                                  prediction={"questions": OmegaConf.to_container(T.questions, resolve=True),
+                                              "features": OmegaConf.to_container(T.features, resolve=True),
+                                              "learner": OmegaConf.to_container(A.learner, resolve=True),
+                                              "feature_defaults": OmegaConf.to_container(cfg.features, resolve=True),
+                                              "eps_tail": float(cfg.evaluation.eps_tail),
+                                              "session_s": float(T.sim_duration_s)})
+    if n and not A.uri:
+        calibration.check()
+    if domain_name and calibration.mode != "none":
+        domain_name = f"{domain_name}-{calibration.label()}"
+    uris = [u.strip() for u in str(A.uri).split(",")] if A.uri else []
+    source = str(A.source)
+    if source not in ("sim", "logs", "sim+logs"):
+        raise ValueError(f"adviser.source: '{source}' (expected sim, logs or sim+logs)")
+    if n and "logs" in source:
+        if not A.logs:
+            raise ValueError(f"adviser.source={source}: no logs to train the advisers on (adviser.logs=[A.txt,B.txt])")
+        if arm.bank or n > 1:
+            raise ValueError(f"adviser.source={source}: adviser={arm.name} needs {n} advisers from simulated "
+                             f"variations; an adviser from logs is one (use frozen, warm_start or prior)")
+        tag = "logs-loo" if A.logs_loo else "logs"
+        domain_name = tag if source == "logs" else f"{domain_name}+{tag}"
+    if n and not A.uri and calibration.nested and calibration.mode != "loo" and not ("logs" in source and A.logs_loo):
+        raise ValueError(f"transfer.calibration.nested=true needs a leave-one-out pipeline: transfer.calibration.mode="
+                         f"loo, or adviser.source=logs|sim+logs with adviser.logs_loo=true (got mode '{calibration.mode}', "
+                         f"source '{source}'): only those can let a log into another's step-size selection")
+    return AdviserPlan(n=n, uris=uris, sim=sim, sim_domain=domain_name, sessions=int(T.sim_sessions),
+                       duration_s=float(T.sim_duration_s), variation=variation,
+                       seed=int(cfg.seed), learner=OmegaConf.to_object(A.learner),
+                       register_name=f"{T.setting}_adviser" if A.register else None, cache_dir=Path(cfg.paths.cache),
+                       calibration=calibration, progress=bool(cfg.progress), bank=bank, source=source,
+                       logs=[Path(p) for p in A.logs], logs_loo=bool(A.logs_loo),
+                       real=OmegaConf.to_container(cfg.real, resolve=True) if cfg.get("real") is not None else None)

@@ -1,5 +1,0 @@
-"""Binary features: tile coding of signals and the paper's ``[bias | transform | history]`` assembly."""
-from .spec import FeatureSpec, FeatureStepper, MissingSignalError, SignalRange
-from .tiles import TileCoder, asymmetric_offsets, tile_indices
-
-__all__ = ["TileCoder", "FeatureSpec", "FeatureStepper", "SignalRange", "MissingSignalError", "asymmetric_offsets", "tile_indices"]

@@ -1,0 +1,166 @@
+"""Calibrations without test leakage, cached: a calibration on exactly the logs it is given, keyed by their content.
+
+:func:`calibrated` calibrates on exactly the logs it is given and caches the result under ``cache_dir`` by the
+sorted sha256 of those logs, the parameter ranges, budget, seed, objective, scene search and the nominal sim config
+(file lock + atomic rename, as :mod:`transfer.sim2real.simcache`); :func:`calibrated_loo` is the leave-one-log-out form: the
+domain for scoring log k is calibrated on the other logs, and log k is never opened.  :func:`read_logs` is the one
+place the calibration reads real logs.  :func:`objective_node` is an objective's settings as
+``conf/calibrate/objective/<name>.yaml`` has them, with the caller's on top.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+from pathlib import Path
+from typing import Sequence
+
+import yaml
+
+import irobot.logs as tlogs
+from irobot.provenance import content_hash as file_sha256  # the sha256 of a file
+from sim.config import CONF_DIR
+from transfer.infra.locks import locked
+from transfer.sim2real.calibration import objectives
+from transfer.sim2real.calibration.domain_file import _plain
+from transfer.sim2real.calibration.objectives import CalibrationObjective
+from transfer.sim2real.calibration.params import Param, parse_params, split_params
+from transfer.sim2real.calibration.plot import overlay_plot
+from transfer.sim2real.calibration.scene import SceneSearch
+from transfer.sim2real.calibration.search import calibrate, robot_node
+from transfer.sim2real.calibration.tracking import log_to_tracker
+
+log = logging.getLogger(__name__)
+
+__all__ = ["CAL_VERSION", "read_logs", "file_sha256", "calibration_key", "calibrated", "calibrated_loo",
+           "objective_node"]
+
+# bump when the objective or the search changes meaning (invalidates cached calibrations).  2: the robot is fitted
+# jointly and each log's scene profiled out per candidate; the budget counts robot candidates; the prediction objective
+CAL_VERSION = 2
+
+
+def read_logs(paths: Sequence[Path | str], mapping: dict | None = None, fmt: str | None = None,
+              max_s: float | None = None) -> list[dict]:
+    """Read exactly ``paths`` (``transfer.logs.load_log``, looked up at call time): a list of
+    ``{"path", "name", "sha256", "table"}``, sorted by content hash (the calibration does not depend on the order
+    the logs are given in).  ``max_s``: keep the first ``max_s`` seconds of each."""
+
+    out = []
+    for p in paths:
+        p = Path(p)
+        if not p.is_file():
+            raise FileNotFoundError(f"real.path: no such log {p}")
+        table, _report = tlogs.load_log(p, format=None if mapping else fmt, mapping=mapping)
+        if max_s is not None:
+            t = table["t"].to_numpy(dtype=float)
+            table = table[t - t[0] <= float(max_s)].reset_index(drop=True)
+        out.append({"path": p, "name": p.name, "sha256": file_sha256(p), "table": table})
+    return sorted(out, key=lambda r: r["sha256"])
+
+
+def calibration_key(log_hashes: Sequence[str], params: Sequence[Param], budget: int, seed: int, sim_node: dict,
+                    objective: CalibrationObjective, extra: dict | None = None) -> str:
+    """Hash of everything a calibration depends on: the sorted sha256 of the logs used, the ranges, budget, seed,
+    objective (its name and settings) and the nominal sim config (without ``gui``, ``seed`` and ``duration_s``, which
+    the calibration sets itself: the calibration seed and the logs' duration); ``extra``: the search's settings."""
+    node = {k: v for k, v in sim_node.items() if k not in ("gui", "seed", "duration_s")}
+    blob = {"version": CAL_VERSION, "logs": sorted(log_hashes), "params": [dataclasses.asdict(p) for p in params],
+            "budget": int(budget), "seed": int(seed), "sim": node, "objective": dataclasses.asdict(objective),
+            "objective_name": objective.name, "extra": extra or {}}
+    return hashlib.sha256(json.dumps(blob, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict | None, budget: int, seed: int,
+               cache_dir: Path | str, params: dict | Sequence[Param] | None = None,
+               objective: CalibrationObjective | dict | None = None, n_jobs: int = -1, max_s: float | None = None,
+               popsize: int | None = None, sigma0: float = 0.25, progress: bool = False, tracker=None,
+               run_name: str | None = None, tags: dict | None = None,
+               scene_search: SceneSearch | dict | None = None) -> tuple[dict, str, bool]:
+    """The ``sim`` node with the robot calibrated on exactly ``real_paths`` (nothing else is read):
+    ``(node, key, cached)``.
+
+    ``node`` is ``sim_node`` with the fitted robot values set (its seed, duration and everything not fitted
+    unchanged); the per-log scenes are recorded in ``domain.scene_fit``, not applied (the fitted settings are not in
+    ``domain.scene``), so the session variation composes with it.  The calibration is cached as
+    ``<cache_dir>/calib-<key>.json`` (fitted values, the calibrated node, the result summary) under a file lock, so
+    parallel jobs asking for the same calibration compute it once (:func:`calibration_key`: the logs' sorted sha256,
+    ranges, budget, seed, objective, scene search, nominal sim config).  ``params`` default to
+    ``conf/calibrate/lightbump.yaml`` (its ``scene_search`` too); ``objective``: an objective, or a
+    ``calibrate.objective`` node (``name`` picks it, the rest are its settings on top of
+    ``conf/calibrate/objective/<name>.yaml``; default ``statistics``); ``mapping``: the real logs' layout (a
+    ``conf/real/*`` mapping dict, or None for built-in formats); ``tracker`` (a :class:`transfer.infra.tracking.Tracker`):
+    when the calibration is computed, log it as a ``stage=calibrate`` run with the curve, the fitted parameters and
+    the overlay figure."""
+
+    prm = _default_params() if params is None else (parse_params(params) if isinstance(params, dict)
+                                                     else list(params))
+    obj = objective if isinstance(objective, tuple(objectives.OBJECTIVES.values())) else objectives.from_node(
+        objective_node(**dict(objective or {})))
+    search = scene_search if isinstance(scene_search, SceneSearch) else SceneSearch.from_node(
+        scene_search if scene_search is not None else _conf_node("lightbump").get("scene_search"))
+    paths = [Path(p) for p in real_paths]
+    hashes = [file_sha256(p) for p in paths]
+    key = calibration_key(hashes, prm, budget, seed, sim_node, obj,
+                          {"max_s": max_s, "popsize": popsize, "sigma0": sigma0,
+                           "scene_search": dataclasses.asdict(search)})
+    path = Path(cache_dir) / f"calib-{key}.json"
+    robot, scene = split_params(prm)
+    with locked(path):
+        if path.exists():
+            doc = json.loads(path.read_text())
+            return robot_node(sim_node, robot, [doc["fitted"][p.path] for p in robot], scene,
+                              doc["scene_fit"]), key, True
+        logs = read_logs(paths, mapping=mapping, max_s=max_s)
+        result = calibrate(sim_node, logs, prm, obj, budget, seed, n_jobs=n_jobs, popsize=popsize, sigma0=sigma0,
+                           progress=progress, scene_search=search)
+        if tracker is not None:
+            t = {"stage": "calibrate", "calibration_key": key, "real_log": ",".join(n for n, _ in result.logs),
+                 "objective": obj.name}
+            t.update(tags or {})
+            plot = overlay_plot(result, logs, sim_node, obj, Path(cache_dir) / f"calib-{key}-overlay.png")
+            with tracker.run(run_name or f"calibrate-{key}", t) as run:
+                log_to_tracker(run, result, plot=plot)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(_plain({"key": key, "fitted": result.best,
+                                          "scene_fit": result.node["domain"].get("scene_fit", {}) if scene else {},
+                                          "node": result.node, "result": result.summary()}), default=str))
+        os.replace(tmp, path)
+        log.info("calibrated on %s (%s): %.4f -> %.4f in %d simulations -> %s", [n for n, _ in result.logs], obj.name,
+                 result.initial, result.final, result.simulations, path)
+        return result.node, key, False
+
+
+def calibrated_loo(sim_node: dict, real_paths: Sequence[Path | str], held_out: Path | str, **kwargs):
+    """Leave-one-log-out: :func:`calibrated` on every path of ``real_paths`` except ``held_out`` (compared as
+    resolved paths); the held-out log is never opened.  Returns ``(node, key, cached)``."""
+    ho = Path(held_out).resolve()
+    rest = [Path(p) for p in real_paths if Path(p).resolve() != ho]
+    if len(rest) == len(list(real_paths)):
+        raise ValueError(f"calibrated_loo: the held-out log {held_out} is not among real_paths")
+    if not rest:
+        raise ValueError("calibrated_loo: no logs left to calibrate on")
+    return calibrated(sim_node, rest, **kwargs)
+
+
+def _conf_node(name: str) -> dict:
+
+    return yaml.safe_load((CONF_DIR / "calibrate" / f"{name}.yaml").read_text())
+
+
+def _default_params() -> list[Param]:
+    return parse_params(_conf_node("lightbump")["params"])
+
+
+def objective_node(name: str = objectives.DEFAULT, **settings) -> dict:
+    """A ``calibrate.objective`` node: ``conf/calibrate/objective/<name>.yaml`` with ``settings`` on top (a setting
+    given as None keeps the file's)."""
+
+    objectives.get(name)  # a clear error for an unknown name
+    f = CONF_DIR / "calibrate" / "objective" / f"{name}.yaml"
+    node = (yaml.safe_load(f.read_text()) or {}) if f.is_file() else {}
+    node.update({k: v for k, v in settings.items() if v is not None})
+    node["name"] = name
+    return node
