@@ -34,11 +34,11 @@ def _setup(arm: str):
 
     import transfer.live.config  # noqa: F401
     from transfer.infra.tracking import tracker_from
-    from transfer.live.session import _learning_setup
+    from transfer.live.session import learning_setup
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("live", ["experiment=lightbump_transfer", f"adviser={arm}", "tracking=none"])
-    return cfg, _learning_setup(cfg, tracker_from(OmegaConf.to_object(cfg.tracking), cfg.experiment.name))
+    return cfg, learning_setup(cfg, tracker_from(OmegaConf.to_object(cfg.tracking), cfg.experiment.name))
 
 
 def _frames(log: Path, repeat: int) -> bytes:

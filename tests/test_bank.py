@@ -7,6 +7,7 @@ import pytest
 from conftest import ROOT
 
 from transfer.config import adviser_plan, transfer_inputs
+from transfer.config.resolve import bank_named_nodes
 from transfer.experiments.common import evaluate
 from transfer.experiments.transfer import load_real
 from transfer.infra.tracking import Tracker
@@ -28,7 +29,9 @@ def test_hypotheses_are_the_product_and_own_their_settings(compose):
     cfg = compose("experiment=lightbump_transfer", "adviser=bank")
     node = OmegaConf.to_container(cfg.sim, resolve=True)
     var = OmegaConf.to_object(cfg.transfer.session_variation)
-    out, kept = apply_hypothesis(node, hs[3], var)  # corner, both walls at 0.3 m
+    named = bank_named_nodes(hs)
+    assert sorted(named) == ["arena/corner", "arena/wall"]
+    out, kept = apply_hypothesis(node, hs[3], var, named)  # corner, both walls at 0.3 m
     assert [w["distance"] for w in out["arena"]["walls"]] == [0.3, 0.3] and out["arena"]["name"] == "corner"
     assert [v.path for v in kept] == ["arena.robot_start.yaw_deg"]  # the wall variation is the bank's own now
     assert node["arena"]["name"] == "wall"  # the config itself is left alone
@@ -42,11 +45,11 @@ def test_hypotheses_are_the_product_and_own_their_settings(compose):
                          - o.half_extents[0], 6) for o in lay.obstacles if o.label.startswith("wall"))
     assert faces == [0.3, 0.3]
     with pytest.raises(ValueError, match="'arena.walls.7.distance' is not a setting"):
-        apply_hypothesis(node, {"arena.walls.7.distance": 0.2}, var)
+        apply_hypothesis(node, {"arena.walls.7.distance": 0.2}, var, named)
     scened = copy.deepcopy(node)
     scened["domain"]["scene"] = {"walls.0.distance": 0.21}
     with pytest.raises(ValueError, match="fixes by its scene"):
-        apply_hypothesis(scened, hs[0], var)
+        apply_hypothesis(scened, hs[0], var, named)
 
 
 def test_hypotheses_listed_one_by_one_name_a_behaviour_and_an_arena(compose):
@@ -64,17 +67,19 @@ def test_hypotheses_listed_one_by_one_name_a_behaviour_and_an_arena(compose):
     assert plan.bank.hypotheses[-2:] == [{"arena": "box_room", "behaviour": "wander"}, {"behaviour": "wander"}]
     node = OmegaConf.to_container(cfg.sim, resolve=True)
     var = OmegaConf.to_object(cfg.transfer.session_variation)
-    room, kept = apply_hypothesis(node, plan.bank.hypotheses[-2], var)
+    room, kept = apply_hypothesis(node, plan.bank.hypotheses[-2], var, plan.bank.named)
     assert room["behaviour"]["name"] == "wander" and room["arena"]["name"] == "box_room"
     assert [v.path for v in kept] == ["arena.robot_start.yaw_deg"]
     sim = load(dict(room, seed=0, duration_s=1.0, gui=False))
     lay = layout(sim.arena, sim.domain)
     assert sum(o.label.startswith("wall") for o in lay.obstacles) == 4 and len(lay.obstacles) >= 8
-    same, kept = apply_hypothesis(node, plan.bank.hypotheses[-1], var)  # the experiment's own arena: its variation stays
+    same, kept = apply_hypothesis(node, plan.bank.hypotheses[-1], var, plan.bank.named)  # the experiment's own arena: its variation stays
     assert same["behaviour"]["name"] == "wander" and same["arena"] == node["arena"]
     assert [v.path for v in kept] == ["arena.robot_start.yaw_deg", "arena.walls.0.distance"]
     with pytest.raises(ValueError, match=r"adviser.bank: no behaviour 'moonwalk'"):
-        apply_hypothesis(node, {"behaviour": "moonwalk"}, var)
+        bank_named_nodes([{"behaviour": "moonwalk"}])
+    with pytest.raises(ValueError, match=r"adviser.bank: no behaviour 'moonwalk' among the named configs"):
+        apply_hypothesis(node, {"behaviour": "moonwalk"}, var, plan.bank.named)
     with pytest.raises(ValueError, match=r"adviser.bank.also.0.arena.walls.0.distance: expected a number"):
         hypotheses({}, [], [{"arena.walls.0.distance": "far"}])
     with pytest.raises(ValueError, match=r"adviser.bank.also.1: an empty hypothesis"):

@@ -6,12 +6,13 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from irobot.paths import conf_dir
 from transfer.sim2real import AdviserPlan, CalibrationPlan, TransferInputs
 from transfer.sim2real.arms import get_arm
-from transfer.sim2real.bank import BankPlan, Combine, hypotheses
+from transfer.sim2real.bank import BankPlan, Combine, hypotheses, named_groups
 from transfer.sim2real.sessions import check_variation
 
-__all__ = ["transfer_inputs", "adviser_plan"]
+__all__ = ["transfer_inputs", "adviser_plan", "bank_named_nodes"]
 
 
 def transfer_inputs(cfg):
@@ -24,6 +25,18 @@ def transfer_inputs(cfg):
                           questions=list(OmegaConf.to_object(cfg.transfer.questions)),
                           features=OmegaConf.to_object(cfg.transfer.features), learner=OmegaConf.to_object(cfg.learner),
                           feature_defaults=OmegaConf.to_container(cfg.features), adviser_tiles=int(cfg.adviser.tiles))
+
+
+def bank_named_nodes(hyps) -> dict:
+    """The sim config nodes the bank's hypotheses name (``conf/sim/<group>/<name>.yaml``, resolved), keyed
+    ``"<group>/<name>"``: the bank receives them as values (:func:`transfer.sim2real.bank.apply_hypothesis`)."""
+    out = {}
+    for group, name in named_groups(hyps):
+        f = conf_dir() / "sim" / group / f"{name}.yaml"
+        if not f.is_file():
+            raise ValueError(f"adviser.bank: no {group} '{name}' ({f} not found)")
+        out[f"{group}/{name}"] = OmegaConf.to_container(OmegaConf.load(f), resolve=True)
+    return out
 
 
 def adviser_plan(cfg, arm=None):
@@ -41,7 +54,8 @@ def adviser_plan(cfg, arm=None):
             eta = getattr(B, name).eta
             if eta != "adaptive" and not (isinstance(eta, (int, float)) and not isinstance(eta, bool) and eta > 0):
                 raise ValueError(f"adviser.bank.{name}.eta: expected a number > 0 or 'adaptive', got {eta!r}")
-        bank = BankPlan(hypotheses=hypotheses(B.scenes, B.arenas, B.also), combine=Combine(**vars(B.combine)),
+        hyps = hypotheses(B.scenes, B.arenas, B.also)
+        bank = BankPlan(hypotheses=hyps, named=bank_named_nodes(hyps), combine=Combine(**vars(B.combine)),
                         safe=Combine(**vars(B.safe)), scratch_prior=float(B.scratch_prior))
     n = int(A.ensemble_size) if arm.n_advisers == "ensemble_size" else len(bank.hypotheses) \
         if arm.n_advisers == "bank" else int(arm.n_advisers)

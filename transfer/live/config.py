@@ -1,4 +1,5 @@
-"""The schema of ``python -m transfer.live``: the main config (:class:`transfer.config.Config`) plus the live keys.
+"""The schema of ``python -m transfer.live`` (the main config, :class:`transfer.config.Config`, plus the live keys),
+and its resolution into the session's typed settings (:func:`live_settings`: below it nothing reads those keys).
 
 Registered as ``live_base_config``; ``conf/live.yaml`` lists it first, so the composed config is typed and closed
 like the main app's, and ``experiment=``, ``adviser=``, ``tracking=`` ... compose as they do there.
@@ -6,16 +7,23 @@ like the main app's, and ``experiment=``, ``adviser=``, ``tracking=`` ... compos
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Optional
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf
 
+from irobot.paths import conf_dir
+from sim.config import BEHAVIOUR_CONFIGS
 from transfer.config import Config
+from transfer.live.reader import HAZARDS
 
-__all__ = ["LiveConfig", "BAUD", "register"]
+__all__ = ["LiveConfig", "LiveSettings", "BAUD", "DRIVABLE", "CLOSED_LOOP", "live_settings", "register"]
 
 #: Open Interface baud rate of each robot (shared/reference/create-robot-facts.md): Create 1 57600, Create 2 115200.
 BAUD = {"create1": 57600, "create2": 115200}
+DRIVABLE = ("spin_constant", "spin_random_speed")  # open-loop behaviours: the command depends on time only
+CLOSED_LOOP = ("wander",)  # closed-loop behaviours: the command depends on the frames (transfer.live.control)
 
 
 @dataclass
@@ -30,6 +38,84 @@ class LiveConfig(Config):
     drain_s: float = 0.3  # after the stop, keep reading (and learning) until the port is quiet this long
     progress_every_s: float = 1.0  # the progress line
     mlflow_every_s: float = 2.0  # metrics are sent to MLflow in batches, this often
+
+
+@dataclass(frozen=True)
+class LiveSettings:
+    """A live session's settings, resolved and checked once from the composed config (:func:`live_settings`)."""
+
+    port: str
+    robot: str  # create1 | create2
+    baud: int
+    duration_s: Optional[float]  # None: until Ctrl-C
+    out: Path  # the capture
+    behaviour: Optional[str]  # None: the robot stands still
+    behaviour_config: object  # the behaviour's typed config (sim.config), None when standing still
+    max_speed: float  # the robot's wheel speed limit, mm/s
+    reflex: str  # the reflex's name (none: no reflex)
+    stop_on: tuple  # the hazards that stop the driving robot
+    seed: int
+    experiment: str
+    setting: str
+    arm: str
+    headline: tuple  # GVFs whose predictions the progress line shows (when the topology has them)
+    stream_timeout_s: float
+    drain_s: float
+    progress_every_s: float
+    mlflow_every_s: float
+
+    @property
+    def drives(self) -> bool:
+        return self.behaviour is not None
+
+    @property
+    def closed_loop(self) -> bool:
+        return self.behaviour in CLOSED_LOOP
+
+
+def _robot_name(cfg) -> str:
+    name = cfg.robot or OmegaConf.select(cfg, "sim.robot.name") or OmegaConf.select(cfg, "real.robot")
+    if name not in BAUD:
+        raise ValueError(f"robot: expected one of {sorted(BAUD)} (robot=... or the experiment's sim.robot), got {name!r}")
+    return str(name)
+
+
+def _behaviour_config(cfg):
+    """The typed config of ``behaviour=`` (from the experiment's ``sim.behaviour`` when it names the same one, else
+    the group ``conf/sim/behaviour/``), or None for a robot standing still; a reflex needs a closed-loop one."""
+    if not cfg.behaviour:
+        if cfg.reflex.name != "none":
+            raise ValueError(f"reflex={cfg.reflex.name}: a reflex takes over from a driving robot's behaviour; give a "
+                             f"closed-loop one (behaviour=wander), or reflex=none")
+        return None
+    if cfg.behaviour not in DRIVABLE + CLOSED_LOOP:
+        raise ValueError(f"behaviour: {cfg.behaviour!r} is not supported live (choose one of "
+                         f"{list(DRIVABLE + CLOSED_LOOP)})")
+    if cfg.reflex.name != "none" and cfg.behaviour not in CLOSED_LOOP:
+        raise ValueError(f"reflex={cfg.reflex.name}: a reflex takes over from a closed-loop behaviour "
+                         f"({list(CLOSED_LOOP)}), not from behaviour={cfg.behaviour} (a fixed schedule)")
+    node = cfg.sim.behaviour if cfg.sim is not None and cfg.sim.behaviour.name == cfg.behaviour else \
+        OmegaConf.load(conf_dir() / "sim" / "behaviour" / f"{cfg.behaviour}.yaml")
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(BEHAVIOUR_CONFIGS[cfg.behaviour]), node))
+
+
+def live_settings(cfg) -> LiveSettings:
+    """The settings of a composed ``conf/live.yaml`` config; a ``ValueError`` names the key that is wrong."""
+    if not cfg.port:
+        raise ValueError("port: no serial port given (e.g. port=/dev/ttyUSB0, or the `port:` line of "
+                         "`python -m sim.serve`)")
+    robot = _robot_name(cfg)
+    chosen = OmegaConf.select(cfg, "control.live_stop_on")
+    return LiveSettings(
+        port=str(cfg.port), robot=robot, baud=int(cfg.baud or BAUD[robot]),
+        duration_s=None if cfg.duration_s is None else float(cfg.duration_s), out=Path(cfg.out),
+        behaviour=str(cfg.behaviour) if cfg.behaviour else None, behaviour_config=_behaviour_config(cfg),
+        max_speed=float(OmegaConf.select(cfg, "sim.robot.wheels.max_speed", default=500.0)),
+        reflex=str(cfg.reflex.name), stop_on=HAZARDS if chosen is None else tuple(chosen), seed=int(cfg.seed),
+        experiment=str(cfg.experiment.name), setting=str(cfg.transfer.setting), arm=str(cfg.adviser.arm),
+        headline=tuple(cfg.experiment.headline), stream_timeout_s=float(cfg.stream_timeout_s),
+        drain_s=float(cfg.drain_s), progress_every_s=float(cfg.progress_every_s),
+        mlflow_every_s=float(cfg.mlflow_every_s))
 
 
 def register() -> None:

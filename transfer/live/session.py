@@ -1,5 +1,10 @@
 """One live session: set up the robot and the learners, learn from the stream, stop safely, record and report.
 
+The rooms of :mod:`transfer.live`: the settings (:func:`transfer.live.config.live_settings`, typed, checked once),
+the link to the robot (:mod:`.link`), the reader thread with the safety stop (:mod:`.reader`), the learners
+(:mod:`.learner`, :mod:`.control`), signals (:mod:`.signals`), metrics to MLflow (:mod:`.telemetry`), and the ending
+and the saving (:mod:`.ending`); this module runs them (:func:`run_session`).
+
 Set-up: the port (pyserial, baud from the robot; opened first, so that a wrong port fails at once), the advisers
 (cache, training, or ``adviser.uri``, as offline), the real topology of the experiment (``transfer.sim2real.arm_topology``, as
 offline), then Start, Safe and Stream for exactly the packets the experiment's signals come from
@@ -42,34 +47,32 @@ import json
 import logging
 import math
 import queue
-import signal
 import sys
-import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from omegaconf import OmegaConf
 
 from irobot.logs.oi import STREAM_PERIOD_S
 from irobot.logs.schema import FIELDS
 from sim.behaviour import make_behaviour
-from sim.config import BEHAVIOUR_CONFIGS, CONF_DIR
 from transfer.config import adviser_plan, transfer_inputs
 from transfer.control.arm import learning_columns
 from transfer.control.loop import ControlLoop
 from transfer.control.reflex import Reflex
 from transfer.infra.tracking import tracker_from
 from transfer.live.capture import CaptureWriter
-from transfer.live.config import BAUD
+from transfer.live.config import LiveSettings, live_settings
 from transfer.live.control import ControlLearner, decisions_path
+from transfer.live.ending import SessionEnd, ending, finish, join_reader, predictions_path
 from transfer.live.learner import LiveLearner
 from transfer.live.link import LinkError, RobotLink
 from transfer.live.parser import StreamParser
-from transfer.live.reader import HAZARDS, StreamReader
-from transfer.sim2real import arm_topology, obtain_advisers, question_table
+from transfer.live.reader import StreamReader
+from transfer.live.signals import SessionSignals
+from transfer.live.telemetry import MetricsSender
+from transfer.sim2real import arm_topology, obtain_advisers
 from transfer.sim2real.questions import signal_sources
 
 log = logging.getLogger(__name__)
@@ -80,19 +83,6 @@ __all__ = ["run_session", "SessionEnd", "stream_packets", "SAFETY_PACKETS", "pre
 SAFETY_PACKETS = (7, 9, 10, 11, 12)
 _DRIVABLE = ("spin_constant", "spin_random_speed")  # open-loop behaviours: the command depends on time only
 _CLOSED_LOOP = ("wander",)  # closed-loop behaviours: the command depends on the frames (transfer.live.control)
-
-
-@dataclass
-class SessionEnd:
-    reason: str
-    exit_code: int
-    status: str
-    summary: dict = field(default_factory=dict)
-
-
-def predictions_path(capture: str | Path) -> Path:
-    capture = Path(capture)
-    return capture.with_name(capture.name + ".predictions.parquet")
 
 
 def stream_packets(cfg, drive: bool) -> list[int]:
@@ -116,48 +106,19 @@ def stream_packets(cfg, drive: bool) -> list[int]:
     return sorted(ids)
 
 
-def _robot_name(cfg) -> str:
-    name = cfg.robot or OmegaConf.select(cfg, "sim.robot.name") or OmegaConf.select(cfg, "real.robot")
-    if name not in BAUD:
-        raise ValueError(f"robot: expected one of {sorted(BAUD)} (robot=... or the experiment's sim.robot), got {name!r}")
-    return str(name)
-
-
-def _behaviour(cfg):
-    """The behaviour of ``behaviour=`` (its config from the experiment's ``sim.behaviour`` when it names the same one,
-    else ``conf/sim/behaviour/``), or None for a robot standing still."""
-    if not cfg.behaviour:
-        if cfg.reflex.name != "none":
-            raise ValueError(f"reflex={cfg.reflex.name}: a reflex takes over from a driving robot's behaviour; give a "
-                             f"closed-loop one (behaviour=wander), or reflex=none")
+def _behaviour(s: LiveSettings):
+    """The behaviour that drives the robot (None: it stands still), seeded by the session's seed."""
+    if s.behaviour_config is None:
         return None
-    if cfg.behaviour not in _DRIVABLE + _CLOSED_LOOP:
-        raise ValueError(f"behaviour: {cfg.behaviour!r} is not supported live (choose one of "
-                         f"{list(_DRIVABLE + _CLOSED_LOOP)})")
-    if cfg.reflex.name != "none" and cfg.behaviour not in _CLOSED_LOOP:
-        raise ValueError(f"reflex={cfg.reflex.name}: a reflex takes over from a closed-loop behaviour "
-                         f"({list(_CLOSED_LOOP)}), not from behaviour={cfg.behaviour} (a fixed schedule)")
-
-    node = cfg.sim.behaviour if cfg.sim is not None and cfg.sim.behaviour.name == cfg.behaviour else \
-        OmegaConf.load(Path(CONF_DIR) / "sim" / "behaviour" / f"{cfg.behaviour}.yaml")
-    bcfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(BEHAVIOUR_CONFIGS[cfg.behaviour]), node))
-    max_speed = float(OmegaConf.select(cfg, "sim.robot.wheels.max_speed", default=500.0))
-    return make_behaviour(bcfg, np.random.default_rng(int(cfg.seed)), STREAM_PERIOD_S, max_speed)
+    return make_behaviour(s.behaviour_config, np.random.default_rng(s.seed), STREAM_PERIOD_S, s.max_speed)
 
 
-def _schedule(cfg, beh):
+def _schedule(s: LiveSettings, beh):
     """An open-loop behaviour's (left, right) wheel command per frame (None: closed loop or standing still)."""
     if beh is None or beh.needs_feedback:
         return None
-    n = int(math.ceil((cfg.duration_s or 3600.0) / STREAM_PERIOD_S)) + 1
+    n = int(math.ceil((s.duration_s or 3600.0) / STREAM_PERIOD_S)) + 1
     return np.rint(beh.schedule(n))
-
-
-def _stop_on(cfg) -> tuple:
-    """The hazards that stop the driving robot: ``control.live_stop_on``, or all of them (as without a reflex)."""
-
-    chosen = OmegaConf.select(cfg, "control.live_stop_on")
-    return HAZARDS if chosen is None else tuple(chosen)
 
 
 def _closed_loop(cfg, topo, hordes, beh, link, out: Path):
@@ -172,7 +133,7 @@ def _closed_loop(cfg, topo, hordes, beh, link, out: Path):
     return ControlLearner(loop, link.drive_direct, STREAM_PERIOD_S, decisions_path(out))
 
 
-def _learning_setup(cfg, tracker):
+def learning_setup(cfg, tracker):
     """Advisers and the real topology, built by the transfer pipeline as the offline real stage builds them, from the
     signal names alone (a live session has no log to take ranges from: every target needs a schema range)."""
     inputs = transfer_inputs(cfg)
@@ -191,99 +152,18 @@ def _learning_setup(cfg, tracker):
     return topo, hordes, real_names, advisers
 
 
-class _Signals:
-    """SIGINT / SIGTERM for a session.
-
-    During the set-up (:attr:`raising`; nothing has been sent to the robot) the first one raises --
-    ``KeyboardInterrupt`` or ``SystemExit(143)`` -- to abort it (e.g. the training of an adviser); later ones are
-    recorded.  From :meth:`stream` on nothing is raised: each signal is recorded with the phase it came in, and the
-    session's callback is called (a plain attribute assignment: no I/O, no lock, from the handler).  So the stop
-    command and the saving are never interrupted."""
-
-    def __init__(self):
-        self.received: list[tuple[str, str]] = []  # (signal name, phase: set-up | stream | clean-up)
-        self.raising = True
-        self.phase = "set-up"
-        self.on_signal = None
-        self._old = {}
-
-    def __enter__(self):
-        for s in (signal.SIGINT, signal.SIGTERM):
-            self._old[s] = signal.signal(s, self._handle)
-        return self
-
-    def stream(self, on_signal) -> None:
-        """From now on record, never raise; ``on_signal(name)`` returns the phase the signal came in."""
-        self.on_signal = on_signal
-        self.raising = False
-        self.phase = "stream"
-
-    def _handle(self, signum, frame):
-        name = signal.Signals(signum).name
-        if self.raising:
-            self.raising = False
-            self.received.append((name, "set-up"))
-            if signum == signal.SIGINT:
-                raise KeyboardInterrupt
-            raise SystemExit(128 + signum)
-        phase = self.on_signal(name) if self.on_signal is not None else self.phase
-        self.received.append((name, phase))
-
-    @property
-    def first(self) -> str | None:
-        return self.received[0][0] if self.received else None
-
-    def __exit__(self, *exc):
-        for s, h in self._old.items():
-            signal.signal(s, h)
-
-
-class _MetricsSender:
-    """Sends batches of metric points to the MLflow run from a thread of its own: a batch of a few hundred points
-    takes ~0.1 s on the sqlite store, which would hold up the reading of the port (frames would wait, not be lost).
-    :meth:`close` sends what is queued and re-raises the first error the thread met."""
-
-    def __init__(self, run):
-        self.run = run
-        self.queue: queue.Queue = queue.Queue()
-        self.error: BaseException | None = None
-        self.thread = threading.Thread(target=self._work, name="live-mlflow", daemon=True)
-        self.thread.start()
-
-    def _work(self) -> None:
-        while True:
-            batch = self.queue.get()
-            if batch is None:
-                return
-            if self.error is None:
-                try:
-                    self.run.log_points(batch)
-                except Exception as e:  # reported at close
-                    self.error = e
-
-    def send(self, points: list) -> None:
-        if points:
-            self.queue.put(points)
-
-    def close(self, timeout_s: float = 60.0) -> None:
-        self.queue.put(None)
-        self.thread.join(timeout_s)
-        if self.error is not None:
-            raise self.error
-
-
-class _Session:
+class SessionLoop:
     """The main thread's side of the loop: learn the frames the reader queues, progress, metrics; the end."""
 
     #: at most this many queued frames are learned in one call (one learning table: ~5x faster than frame by frame),
     #: and no more than about BATCH_S seconds of learning (at the mean step time), so progress and metrics keep coming
     BATCH, BATCH_S = 256, 0.5
 
-    def __init__(self, cfg, link: RobotLink, learner: LiveLearner, headline, schedule):
-        self.cfg, self.link, self.learner = cfg, link, learner
+    def __init__(self, settings: LiveSettings, link: RobotLink, learner: LiveLearner, headline, schedule):
+        self.settings, self.link, self.learner = settings, link, learner
         self.capture: CaptureWriter | None = None
         self.run = None  # the MLflow run (tracker.run(...))
-        self.sender: _MetricsSender | None = None
+        self.sender: MetricsSender | None = None
         self.reader: StreamReader | None = None
         self.summary: dict = {}
         self.end: SessionEnd | None = None  # set once the session has ended and saved (then re-raised errors carry it)
@@ -301,7 +181,7 @@ class _Session:
         self._last_flush = self.t0
         self._warned_slow = False
         self._told_draining = False
-        self._isatty = sys.stderr.isatty()
+        self.isatty = sys.stderr.isatty()
 
     @property
     def t_stream(self) -> float:
@@ -393,10 +273,10 @@ class _Session:
                  f", then learning the {waiting} frame{'s' * (waiting != 1)} still queued" if waiting > 0 and self.error is None else "")
 
     def tick(self, now: float, force: bool = False) -> None:
-        if force or now - self._last_progress >= float(self.cfg.progress_every_s):
+        if force or now - self._last_progress >= self.settings.progress_every_s:
             self._last_progress = now
             self.progress(now)
-        if force or now - self._last_flush >= float(self.cfg.mlflow_every_s):
+        if force or now - self._last_flush >= self.settings.mlflow_every_s:
             self._last_flush = now
             self.flush_metrics(now)
 
@@ -421,7 +301,7 @@ class _Session:
             line += f" | {self.learner.slow_steps} steps > {STREAM_PERIOD_S * 1e3:.0f} ms"
         if s["live/backlog_frames"]:
             line += f" | {s['live/backlog_frames']} frames to learn"
-        print(("\r" + line) if self._isatty else line, end="" if self._isatty else "\n", file=sys.stderr, flush=True)
+        print(("\r" + line) if self.isatty else line, end="" if self.isatty else "\n", file=sys.stderr, flush=True)
 
     def flush_metrics(self, now: float) -> None:
         step = self.learner.steps
@@ -432,42 +312,39 @@ class _Session:
 
 def run_session(cfg) -> SessionEnd:
     """Run a live session from a composed ``conf/live.yaml`` config; never leaves the motors running."""
-    if not cfg.port:
-        raise ValueError("port: no serial port given (e.g. port=/dev/ttyUSB0, or the `port:` line of "
-                         "`python -m sim.serve`)")
-    robot = _robot_name(cfg)
-    baud = int(cfg.baud or BAUD[robot])
-    beh = _behaviour(cfg)
-    schedule = _schedule(cfg, beh)
+    s = live_settings(cfg)
+    robot, baud = s.robot, s.baud
+    beh = _behaviour(s)
+    schedule = _schedule(s, beh)
     closed = beh is not None and beh.needs_feedback
     ids = stream_packets(cfg, drive=beh is not None)
     end = SessionEnd("", 1, "FAILED")
     link = session = tracker = None
-    with _Signals() as sig:
+    with SessionSignals() as sig:
         try:
-            link = RobotLink(str(cfg.port), baud, robot=robot)  # first: a wrong port fails before any training
-            tracker = tracker_from(OmegaConf.to_object(cfg.tracking), cfg.experiment.name)
-            topo, hordes, real_names, advisers = _learning_setup(cfg, tracker)
-            headline = [n for n in cfg.experiment.headline if n in topo.names] or real_names[:3]
-            out = Path(cfg.out)
+            link = RobotLink(s.port, baud, robot=robot)  # first: a wrong port fails before any training
+            tracker = tracker_from(OmegaConf.to_object(cfg.tracking), s.experiment)
+            topo, hordes, real_names, advisers = learning_setup(cfg, tracker)
+            headline = [n for n in s.headline if n in topo.names] or real_names[:3]
+            out = s.out
             out.parent.mkdir(parents=True, exist_ok=True)
             learner = _closed_loop(cfg, topo, hordes, beh, link, out) if closed else \
                 LiveLearner(topo, hordes, cfg.transfer.questions, cfg.transfer.features, STREAM_PERIOD_S)
             learner.warm_up()
-            session = _Session(cfg, link, learner, headline, schedule)
-            arm = cfg.adviser.arm
-            tags = {"stage": "live", "arm": arm, "setting": cfg.transfer.setting, "seed": str(cfg.seed),
-                    "experiment": cfg.experiment.name, "port": str(cfg.port), "robot": robot, "capture": str(out),
-                    "behaviour": str(cfg.behaviour or "none"), "packets": ",".join(map(str, ids)),
-                    "reflex": str(cfg.reflex.name), "stop_on": ",".join(_stop_on(cfg))}
+            session = SessionLoop(s, link, learner, headline, schedule)
+            arm = s.arm
+            tags = {"stage": "live", "arm": arm, "setting": s.setting, "seed": str(s.seed),
+                    "experiment": s.experiment, "port": s.port, "robot": robot, "capture": str(out),
+                    "behaviour": s.behaviour or "none", "packets": ",".join(map(str, ids)),
+                    "reflex": s.reflex, "stop_on": ",".join(s.stop_on)}
             meta = {"robot": robot, "source_format": "oi", "source_file": str(out), "notes": "transfer.live session",
                     "recorded_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                    "port": str(cfg.port), "baud": baud, "packets": ids, "experiment": cfg.experiment.name,
-                    "arm": arm, "behaviour": cfg.behaviour, "reflex": cfg.reflex.name}
-            run_name = f"{cfg.transfer.setting}-live-{arm}-{_dt.datetime.now():%Y%m%d-%H%M%S}"
+                    "port": s.port, "baud": baud, "packets": ids, "experiment": s.experiment,
+                    "arm": arm, "behaviour": s.behaviour, "reflex": s.reflex}
+            run_name = f"{s.setting}-live-{arm}-{_dt.datetime.now():%Y%m%d-%H%M%S}"
             with tracker.run(run_name, tags) as run, CaptureWriter(out, meta) as capture:
-                session.run, session.capture, session.sender = run, capture, _MetricsSender(run)
-                end = _run(cfg, session, link, ids, sig, out)
+                session.run, session.capture, session.sender = run, capture, MetricsSender(run)
+                end = _run(cfg, s, session, link, ids, sig, out)
         except BaseException as e:
             if session is not None and session.end is not None:
                 end = session.end  # the session ended, stopped the robot and saved; MLflow has its status
@@ -498,12 +375,11 @@ def run_session(cfg) -> SessionEnd:
     return end
 
 
-def _run(cfg, session: _Session, link: RobotLink, ids, sig: _Signals, out: Path) -> SessionEnd:
+def _run(cfg, s: LiveSettings, session: SessionLoop, link: RobotLink, ids, sig: SessionSignals, out: Path) -> SessionEnd:
     """The stream, the stop, the drain, the catch-up, the saving; then the end (raised again for MLflow's status)."""
     reader = session.reader = StreamReader(
         link, session.capture, session.parser, session.queue, ids, session.t0, session.schedule,
-        None if cfg.duration_s is None else float(cfg.duration_s), float(cfg.stream_timeout_s), float(cfg.drain_s),
-        _stop_on(cfg))
+        s.duration_s, s.stream_timeout_s, s.drain_s, s.stop_on)
     sig.stream(session.on_signal)  # from here on a signal is recorded and handled, never raised
     switch = sys.getswitchinterval()
     sys.setswitchinterval(min(switch, _SWITCH_S))  # the reader gets the interpreter within ~1 ms of its data
@@ -513,12 +389,12 @@ def _run(cfg, session: _Session, link: RobotLink, ids, sig: _Signals, out: Path)
             session.consume()
         except BaseException as e:  # a bug of the main thread: the reader still stops and drains
             session.fail(e)
-            _join_reader(session)
+            join_reader(session)
         reader.join()
     finally:
         sys.setswitchinterval(switch)
-    _finish(cfg, session, link, out)
-    end, error = _ending(session, sig)
+    finish(cfg, session, link, out)
+    end, error = ending(session, sig)
     session.end = end
     session.summary.update(reason=end.reason, exit_code=end.exit_code, status=end.status)
     try:
@@ -535,121 +411,3 @@ def _run(cfg, session: _Session, link: RobotLink, ids, sig: _Signals, out: Path)
 _SWITCH_S = 0.0005
 
 
-def _join_reader(session: _Session) -> None:
-    """Take what the reader still queues (not learned) until it has drained and ended."""
-    while True:
-        try:
-            if session.queue.get(timeout=0.1) is None:
-                return
-        except queue.Empty:
-            if not session.reader.is_alive():
-                return
-
-
-def _ending(session: _Session, sig: _Signals) -> tuple[SessionEnd, BaseException | None]:
-    """Why the session ended, its exit code and MLflow status, and the exception that sets that status."""
-    r = session.reader
-    if session.error is not None:
-        e = session.error
-        end, error = SessionEnd(f"error: {type(e).__name__}: {e}", 1, "FAILED"), e
-    elif r.error is not None:
-        end, error = SessionEnd(r.reason, 1, "FAILED"), r.error
-    elif r.cause == "safety":
-        end, error = SessionEnd(r.reason, 2, "FINISHED"), None
-    elif session.stop_signal == "SIGTERM":
-        end, error = SessionEnd(r.reason, 143, "KILLED"), SystemExit(143)
-    else:  # duration_s, Ctrl-C
-        end, error = SessionEnd(r.reason, 0, "FINISHED"), None
-    late = [name for name, phase in sig.received if phase == "clean-up"]
-    if late:
-        what = " and ".join(dict.fromkeys(late))
-        end.reason += (f"; then {what} during the clean-up, deferred until the motors were stopped and everything "
-                       f"was saved")
-        if "SIGTERM" in late and end.exit_code != 143:
-            end.exit_code, end.status, error = 143, "KILLED", SystemExit(143)
-    return end, error
-
-
-def _finish(cfg, session: _Session, link: RobotLink, out: Path) -> None:
-    """After the reader stopped the robot and drained the port, and every frame queued was learned: save; then
-    tell MLflow.  Each step is tried on its own: a failure is reported, it does not cost the others."""
-    r = session.reader
-    problems = list(r.problems)
-    if not link.stopped and not link.closed:  # the reader always stops the robot; this is the last resort
-        problems += link.safe_stop()
-    now = time.monotonic()
-
-    def attempt(what: str, fn) -> bool:
-        try:
-            fn()
-            return True
-        except Exception as e:
-            problems.append(f"{what}: {type(e).__name__}: {e}")
-            log.error("live: could not %s (%s: %s)", what, type(e).__name__, e)
-            return False
-
-    attempt("show progress and queue the metrics", lambda: session.tick(now, force=True))
-    if session._isatty:
-        print(file=sys.stderr)
-    preds = predictions_path(out)
-    cfg_path = out.with_name(out.name + ".config.yaml")
-    saved = []
-    if attempt("save the predictions", lambda: session.learner.frame().to_parquet(preds, index=False)):
-        saved.append(preds)
-    if attempt("save the config", lambda: cfg_path.write_text(OmegaConf.to_yaml(cfg, resolve=True))):
-        saved.append(cfg_path)
-    closed = hasattr(session.learner, "loop")
-    if closed:
-
-        if attempt("close the decisions", session.learner.close):
-            saved.append(decisions_path(out))
-    session.capture.close()
-    stats = session.stats(now)
-    hazard = r.hazard or {}
-    ended = r.ended_at or now
-
-    def since_t0(t):
-        return None if t is None else t - session.t0
-
-    def ms_after_hazard(t):
-        return None if t is None or not hazard else (t - hazard["read_at"]) * 1e3
-
-    session.summary = {"reason": r.reason, "frames": session.parser.counts["frames"], "steps": session.learner.steps,
-                       "bytes": session.capture.bytes, **session.parser.counts,
-                       "slow_steps": session.learner.slow_steps, "max_step_ms": session.learner.max_step_s * 1e3,
-                       "max_backlog_frames": session.max_backlog,
-                       "capture": str(out), "sidecar": str(session.capture.sidecar), "predictions": str(preds),
-                       "problems": problems, "last_commands": link.last_commands,
-                       "duration_s": ended - session.t_stream,  # the stream: from Stream to the end of the drain
-                       "learning_done_s": now - ended,  # then, the learning still to do
-                       # the stop: why (when the reason arose), Drive Direct 0 0 written to the port, and sent by it
-                       "stop_decided_at_s": since_t0(r.stop_decided_at),
-                       "stop_written_at_s": since_t0(link.stop_written_at),
-                       "stop_flushed_at_s": since_t0(link.stop_flushed_at),
-                       # a safety stop: the hazard frame, when the read holding it returned, and how long until the
-                       # stop was written (flushed: on a pty, until the virtual robot read it)
-                       "hazard_frame": hazard.get("frame"), "hazard_read_at_s": since_t0(hazard.get("read_at")),
-                       "hazard_to_stop_ms": ms_after_hazard(link.stop_written_at),
-                       "hazard_to_stop_flushed_ms": ms_after_hazard(link.stop_flushed_at),
-                       "stop_on": list(r.stop_on)}
-    if closed:  # the closed loop: the decisions, the reflex's firings, frame-to-command latency
-        session.summary["control"] = {"decisions": str(saved[-1]) if saved and saved[-1].name.endswith(
-            ".decisions.csv") else None, **session.learner.stats()}
-    run = session.run
-    try:
-        session.sender.close()
-        final = {k.replace("live/", "live/final_"): v for k, v in stats.items()
-                 if k not in ("live/backlog_bytes", "live/backlog_frames")}
-        final["live/duration_s"] = session.summary["duration_s"]
-        if session.summary["hazard_to_stop_ms"] is not None:
-            final["live/hazard_to_stop_ms"] = session.summary["hazard_to_stop_ms"]
-        for k, v in session.summary.get("control", {}).items():
-            if isinstance(v, (int, float)) and v is not None:
-                final[f"control/{k}"] = float(v)
-        run.log_metrics(final)
-        for p in (out, session.capture.sidecar, *saved):
-            run.log_artifact(p)
-        run.set_tags({"last_commands": "; ".join(link.last_commands)})  # stop_reason: by _run, once it is final
-    except Exception as e:  # tracking trouble must not cost the capture: it is saved; say so
-        problems.append(f"MLflow: could not log the live session ({type(e).__name__}: {e})")
-        log.warning("live: %s", problems[-1])

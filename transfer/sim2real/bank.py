@@ -22,15 +22,11 @@ import copy
 import itertools
 import logging
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence
-
-from omegaconf import OmegaConf
-
-from sim.config import CONF_DIR
+from typing import Dict, List, Mapping, Optional, Sequence
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Combine", "BankPlan", "hypotheses", "apply_hypothesis", "hypothesis_label"]
+__all__ = ["Combine", "BankPlan", "hypotheses", "named_groups", "apply_hypothesis", "hypothesis_label"]
 
 NAMED = ("arena", "behaviour")  # hypothesis keys that name a conf/sim/<group>/<name>.yaml file
 
@@ -51,9 +47,15 @@ class BankPlan:
     arm combines the bank's real GVFs with learning from scratch (prior weight ``scratch_prior`` on scratch)."""
 
     hypotheses: List[dict] = field(default_factory=list)
+    named: Dict[str, dict] = field(default_factory=dict)  # "arena/box_room" -> the sim node a hypothesis names
     combine: Combine = field(default_factory=lambda: Combine(eta=10.0, pool="all"))
     safe: Combine = field(default_factory=lambda: Combine(eta="adaptive", pool="gvf", horizon="return"))
     scratch_prior: float = 0.99
+
+
+def named_groups(hyps: Sequence[dict]) -> list[tuple[str, str]]:
+    """The (group, name) pairs of :data:`NAMED` that the hypotheses name, in first-seen order, each once."""
+    return list(dict.fromkeys((g, str(h[g])) for h in hyps for g in NAMED if g in h))
 
 
 def hypotheses(scenes: Dict[str, Sequence[float]], arenas: Sequence[str] = (), also: Sequence[dict] = ()) -> list[dict]:
@@ -105,19 +107,22 @@ def _targets(node: dict, path: str) -> list[tuple]:
     return found
 
 
-def apply_hypothesis(node: dict, hyp: dict, variation: Sequence) -> tuple[dict, list]:
-    """The sim config of one hypothesis (a deep copy), and the session variation without the settings it owns."""
+def apply_hypothesis(node: dict, hyp: dict, variation: Sequence, named: Mapping[str, dict]) -> tuple[dict, list]:
+    """The sim config of one hypothesis (a deep copy), and the session variation without the settings it owns.
+    ``named``: the sim config nodes the hypotheses name (``"arena/box_room"`` -> the arena node), as
+    :func:`named_groups` lists them and the config layer loads them."""
 
     node = copy.deepcopy(node)
     owned = set()
     for group in NAMED:
         if group not in hyp:
             continue
-        f = CONF_DIR / "sim" / group / f"{hyp[group]}.yaml"
-        if not f.exists():
-            raise ValueError(f"adviser.bank: no {group} '{hyp[group]}' ({f} not found)")
+        key = f"{group}/{hyp[group]}"
+        if key not in named:
+            raise ValueError(f"adviser.bank: no {group} '{hyp[group]}' among the named configs given "
+                             f"({sorted(named) or 'none'}; transfer.config.resolve.bank_named_nodes loads them)")
         was = (node.get(group) or {}).get("name")
-        node[group] = OmegaConf.to_container(OmegaConf.load(f), resolve=True)
+        node[group] = copy.deepcopy(named[key])
         if group == "arena" and node["arena"].get("name") != was:  # another room: the experiment's arena's
             owned |= {"arena.walls.*.*", "arena.objects.*.*"}        # variation is not a variation of this one
     scene = (node.get("domain") or {}).get("scene") or {}

@@ -76,7 +76,8 @@ def obtain_advisers(inputs: TransferInputs, plan: AdviserPlan, tracker, tags: Op
         if node is not None:
             mnode = node
             if plan.bank is not None:  # one adviser per scene hypothesis; the hypothesis owns the settings it names
-                mnode, variation = apply_hypothesis(node, plan.bank.hypotheses[member], plan.variation)
+                mnode, variation = apply_hypothesis(node, plan.bank.hypotheses[member], plan.variation,
+                                                     plan.bank.named)
                 mplan = replace(plan, variation=variation)
             tables = simulate_sessions(mnode, mplan, member, tracker, f"{prefix}-simulate", tags)
         advisers.append(train_adviser(inputs, mplan, tables + log_tables, member, tracker, f"{prefix}-adviser", tags))
