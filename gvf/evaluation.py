@@ -152,7 +152,7 @@ def summarize_curve(curve: LearningCurve, checkpoints=()) -> dict:
 
 def mean_ci(values, level: float = 0.95) -> tuple[float, float, float]:
     """Mean and a two-sided Student-t confidence interval of the mean: (mean, low, high).  One value: (v, nan, nan)."""
-    from scipy import stats
+    from scipy import stats  # heavy (~0.5 s to import): only the intervals of a report or a benchmark need it
 
     x = np.asarray(values, dtype=np.float64)
     x = x[np.isfinite(x)]

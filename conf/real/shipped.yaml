@@ -3,4 +3,4 @@
 # ros1|ros2, or real=<mapping> for a CSV layout described in conf/real/).
 name: shipped
 format: parquet
-path: real_logs/create1_spin_reality.parquet
+path: ${shipped_log:create1_spin_reality.parquet}  # real_logs/ of the checkout, or the installed copy

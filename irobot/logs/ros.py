@@ -90,6 +90,7 @@ def _bag_error(path: Path, exc: Exception) -> LogFormatError:
 @lru_cache(maxsize=2)
 def typestore(ros_version: int):
     """A rosbags typestore (ROS 1 Noetic or ROS 2 Humble) with the driver messages registered."""
+    # optional format: rosbags loads its message stores on import; only a ROS log pays it
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
@@ -161,7 +162,7 @@ def _increments_from_totals(totals: np.ndarray) -> np.ndarray:
 
 def _read_messages(path: Path, opts: Mapping[str, Any]) -> tuple[dict, dict, str, dict[str, pd.DataFrame]]:
     """Open the bag: ``(stored metadata, role -> topic, row-clock role, role -> raw message table)``."""
-    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.highlevel import AnyReader, AnyReaderError  # optional format (see typestore)
     from rosbags.rosbag1 import ReaderError as Reader1Error
     from rosbags.rosbag2 import ReaderError as Reader2Error
     from rosbags.serde import SerdeError
@@ -338,7 +339,7 @@ def write_bag(df: pd.DataFrame, path: str | Path, metadata: Mapping[str, Any] | 
     Stamps are ``origin + round(t * 1e9)`` ns.  ``version`` 1 writes a ``.bag`` file, 2 a rosbag2
     directory (sqlite3); ``compression`` (``bz2``, ``lz4`` or None) applies to ROS 1 chunks.
     """
-    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag1 import Writer as Writer1  # optional format (see typestore)
     from rosbags.rosbag2 import Writer as Writer2
 
     path = Path(path)

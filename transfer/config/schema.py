@@ -18,6 +18,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import ConfigKeyError, ValidationError
 
 from gvf.topology import FeaturesDef, LayerDef, LearnerDef
+from irobot.paths import shipped_log
 from transfer.control.reflex import ReflexDef as ReflexConfig
 from transfer.sim2real.inputs import Variation as VariationConfig
 from transfer.sim2real.questions import Question as QuestionConfig
@@ -294,8 +295,11 @@ def check_schema(cfg) -> None:
 
 
 def register() -> None:
+    """The schema as Hydra's ``base_config``, and the resolver ``${shipped_log:NAME}`` (the path of a robot log
+    shipped with the project, in a checkout or an install: :func:`irobot.paths.shipped_log`)."""
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
+    OmegaConf.register_new_resolver("shipped_log", lambda name: str(shipped_log(name)), replace=True)
 
 
 register()

@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
                                      raise_errors=False)
             print(describe(table, report, args.format or report.metadata.get("source_format") or "?"))
             if args.plot:
-                from transfer.logs.plot import plot_log
+                from transfer.logs.plot import plot_log  # matplotlib (seconds to import): for --plot only
 
                 plot_log(table, args.plot, title=str(args.path))
                 print(f"plot:      {args.plot}")

@@ -46,7 +46,7 @@ def plot_log(table: pd.DataFrame, path: str | Path, title: str = "") -> Path:
     (requested dashed, actual solid), cumulative odometry, binary sensors; a log longer than a
     minute gets its signals as a band per time bin plus a full-detail zoom on the first 20 s.
     """
-    import matplotlib
+    import matplotlib  # heavy (~1 s to import): only a plot pays it
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
