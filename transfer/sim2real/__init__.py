@@ -8,12 +8,16 @@ compose it; neither imports the other, and nothing here reads a Hydra config (``
                     :class:`AdviserPlan` (where the arm's advisers come from: URIs, or training in which simulator)
 ``questions``       :class:`Question`; the learning table of a log (feature signals + one cumulant per question)
 ``sessions``        the simulated sessions an adviser learns from, and their per-seed variation
-``calibration``     which calibrated simulator an adviser learns in (none, leave-one-log-out, all; nested
-                    leave-one-out for the runs that choose hyperparameters), and which logs it read
+``calibration``     real-to-sim calibration (CMA-ES over the robot, each log's scene profiled out) and
+                    ``calibration.plan``: which calibrated simulator an adviser learns in (none, leave-one-log-out,
+                    all; nested leave-one-out for the runs that choose hyperparameters), and which logs it read
 ``training``        an adviser learned on simulated sessions, frozen, cached, logged and registered
+``adviser_store``   an adviser in MLflow: logged as an artifact and a registered pyfunc model, loaded from URIs
 ``sources``         the arm's advisers: loaded from URIs or trained (in simulation, on recorded logs, or both)
 ``reallogs``        recorded logs read as the experiment's ``real`` mapping says; a pool without the scored log
 ``bank``            the bank arms' scene hypotheses
+``arms``            the arms (none, frozen, warm_start, prior, ensemble, bank, safe): what each one differs in
+``simcache``        simulated sessions cached by the content of their config, shared by parallel jobs
 ``diagnostics``     the advice's zero-shot error and TD errors, the bank's weights
 ``topology``        the arm's topology on the real stream: frozen adviser layers, the real GVFs (warm start, prior)
 ==================  =================================================================================================
