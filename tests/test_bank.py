@@ -4,7 +4,7 @@ import copy
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from real_data import CLEMSON, needs_real_logs
 
 from transfer.config import adviser_plan, transfer_inputs
 from transfer.config.resolve import bank_named_nodes
@@ -14,7 +14,6 @@ from transfer.infra.tracking import Tracker
 from transfer.sim2real import arm_topology, obtain_advisers, question_table
 from transfer.sim2real.bank import apply_hypothesis, hypotheses
 
-CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
 OFF = Tracker("sqlite:///unused.db", "t", enabled=False)
 
 
@@ -116,7 +115,7 @@ def _auc(cfg, at, table):
     return float(np.mean([metrics[f"auc_nrmse/{n}"] for n in at.real_names])), res
 
 
-@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+@needs_real_logs
 def test_safe_arm_against_adversarial_advisers(compose, tmp_path):
     """On a real log: the safe arm's scratch member is exactly the from-scratch learner; with a sign-flipped bank, or
     a bank trained at a wrong wall distance, the arm stays within 5 % of learning from scratch, while the bank arm
@@ -144,7 +143,7 @@ def test_safe_arm_against_adversarial_advisers(compose, tmp_path):
     _assert_safe(cfg, inputs, plan, table, ranges, flipped, base, "sign-flipped")
 
 
-@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+@needs_real_logs
 def test_safe_arm_with_a_bank_of_the_wrong_scene(compose, tmp_path):
     """R6_wall_2's wall is farther than the others'; a bank that only knows near walls misleads an arm that trusts
     it, and the safe arm stays within 5 % of learning from scratch."""
@@ -169,7 +168,7 @@ def _assert_safe(cfg, inputs, plan, table, ranges, advisers, base, name):
     assert safe / base <= 1.05, (name, safe / base, alone / base)  # ... and not the safe arm
 
 
-@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+@needs_real_logs
 def test_a_safe_job_logs_the_advice_and_the_weights(compose, tmp_path):
     """The job's MLflow run: the zero-shot metrics, the advisers' ids (also in summary.json), the bank's and the safe
     combination's weights per step, the settle time, the top hypothesis, the weight figures."""
@@ -200,4 +199,4 @@ def test_a_safe_job_logs_the_advice_and_the_weights(compose, tmp_path):
     assert len(c.get_metric_history(r.info.run_id, "safe/weight/0")) == len(w0)
     assert 0 <= r.data.metrics["bank/settle_s"] <= 20
     arts = {a.path for a in c.list_artifacts(r.info.run_id)}
-    assert {"bank_weights.png", "safe_weights.png"} <= arts
+    assert not {"bank_weights.png", "safe_weights.png"} & arts  # plot.enabled=false: the curves, no figures

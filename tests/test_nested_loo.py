@@ -5,11 +5,10 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
+from real_data import CLEMSON, needs_real_logs
 
 from transfer.experiments import run
 
-CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
 
 
 def _small(tmp_path, *extra):
@@ -17,7 +16,7 @@ def _small(tmp_path, *extra):
 
 
 @pytest.mark.slow  # ~80 s: `make test-slow`; make test keeps the synthetic nested-report and LOO-calibration checks
-@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+@needs_real_logs
 def test_nested_loo_sweep_never_lets_a_log_into_its_own_score(compose, tmp_path, monkeypatch):
     """transfer.calibration.mode=loo with nested=true, a sweep over three real logs and two step sizes, then the report.
     Every calibration's reads are recorded as they happen (``read_logs``); for every scored log A, every run the report
@@ -28,7 +27,7 @@ def test_nested_loo_sweep_never_lets_a_log_into_its_own_score(compose, tmp_path,
     import transfer.sim2real.calibration.cache as cal
     from transfer.report import report
 
-    logs = sorted(CLEMSON.glob("*.txt"))[:3]
+    logs = sorted(CLEMSON.glob("LightBump_*.txt"))[:3]
     names = [p.name for p in logs]
     read = []  # every calibration's logs, in call order
     real_read_logs = cal.read_logs

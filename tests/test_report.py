@@ -253,10 +253,12 @@ def test_zero_shot_diagnostics_per_cell_at_the_selected_values(adviser_store, tm
     assert not any(k.startswith("transfer/zero_shot_nrmse/none") for k in metrics)
     # report.md: the headline's columns, with the logs they cover where fewer than the cell's
     md = (out / "report.md").read_text()
-    head = next(line for line in md.splitlines() if line.startswith("| arm |"))
+    assert md.index("## The answer") < md.index("## The comparison")
+    comparison = md[md.index("## The comparison"):]
+    head = next(line for line in comparison.splitlines() if line.startswith("| arm |"))
     cols = [c.strip() for c in head.strip("|").split("|")]
     assert {"zero-shot", "TD err 5 s", "settle s"} <= set(cols)
-    row = next(line for line in md.splitlines() if line.startswith("| frozen |"))
+    row = next(line for line in comparison.splitlines() if line.startswith("| frozen |"))
     cell = dict(zip(cols, [c.strip() for c in row.strip("|").split("|")]))
     assert cell["zero-shot"] == f"{by_hand('frozen', 'adviser/zero_shot_nrmse'):.3f}"
     assert cell["TD err 5 s"] == f"{by_hand('frozen', 'adviser/td_error_5s', ('L1', 'L2')):.3f} (2 of 3 logs)"
@@ -321,3 +323,53 @@ def test_a_later_config_at_the_same_point_supersedes_instead_of_pooling(store, t
     w = [x for x in doc["warnings"] if "superseded" in x]
     assert len(w) == 1 and w[0].startswith("45 runs were superseded") and "adviser.mix" in w[0]
     assert "45 runs were superseded" in (out / "report.md").read_text()
+
+
+def test_answer_ends_on_the_loo_row_its_interval_and_worst_log(store, tmp_path, capsys):
+    """``--answer``: the from-scratch row, then one row per arm with the LOO ratio, its t-interval over logs and the
+    log with the largest ratio, all recomputed here by plain loops; the sentence, the figure, report.json's answer;
+    and the dashboard tag on exactly the runs scored at each log's LOO step size."""
+    from mlflow.tracking import MlflowClient
+
+    from transfer.infra.dashboard import scored_tag
+    from transfer.report.cli import main
+
+    uri, tr, auc = store
+    assert main(["s1", "--tracking-uri", uri, "--out", str(tmp_path / "reports"), "--answer", "--kind", "real",
+                 "--title", "a test"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    ratios = {log: auc[("frozen", _loo_by_hand(auc, "frozen", log), log)] /
+              auc[("none", _loo_by_hand(auc, "none", log), log)] for log in LOGS}
+    m = np.mean(list(ratios.values()))
+    half = st.t.ppf(0.975, 2) * np.std(list(ratios.values()), ddof=1) / np.sqrt(3)
+    worst = max(ratios, key=ratios.get)
+    head = next(i for i, line in enumerate(out) if line.startswith("arm "))
+    assert out[head + 1].startswith("none (from scratch)")
+    row = out[head + 2].split()
+    assert row[0] == "frozen" and row[1] == f"{m:.3f}"
+    assert f"[{m - half:.3f}, {m + half:.3f}]" in out[head + 2]
+    assert out[head + 2].rstrip().endswith(f"{ratios[worst]:.3f} {worst}")
+    sentence = out[head + 3]
+    assert sentence.startswith("Below 1 an arm learns faster") and "3 real logs" in sentence
+    if m + half < 1:
+        assert "below 1 with 95 % confidence" in sentence
+    elif m - half > 1:
+        assert "slower" in sentence
+    else:
+        assert "cannot be told from learning from scratch" in sentence
+    assert out[-2].startswith("figure: ") and out[-1].startswith("report: ")
+    rep = tmp_path / "reports" / "s1"
+    assert (rep / "ratios_per_log.png").exists()
+    doc = json.loads((rep / "report.json").read_text())
+    (a,) = doc["answer"]["rows"]
+    assert a["cell"] == "frozen" and a["worst_log"] == worst and a["worst_ratio"] == pytest.approx(ratios[worst])
+    assert doc["title"] == "a test" and doc["target"] == "s1"
+    assert (rep / "report.md").read_text().startswith("# a test\n")
+    # the tag: per arm and log, the 5 seeds' runs at that log's LOO alpha, and nothing else
+    c = MlflowClient(uri)
+    tagged = c.search_runs([c.get_experiment_by_name("lb").experiment_id], f"tags.`{scored_tag('s1')}` = '1'")
+    got = sorted((r.data.tags["arm"], r.data.tags["real_log"], float(r.data.params["learner.alpha"]))
+                 for r in tagged)
+    want = sorted((arm, log, _loo_by_hand(auc, arm, log)) for arm in ("none", "frozen") for log in LOGS
+                  for _ in range(5))
+    assert got == want

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from real_data import CLEMSON, needs_real_logs
 
 from transfer.config import adviser_plan, transfer_inputs
 from transfer.experiments import run
@@ -12,7 +12,6 @@ from transfer.experiments.transfer import load_real
 from transfer.infra.tracking import Tracker, sweep_filter
 from transfer.sim2real import arm_topology, obtain_advisers, question_table, run_variants
 
-CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
 
 
 def _small(tmp_path, *extra):
@@ -72,7 +71,7 @@ def test_arms_differ_only_where_they_should(compose, tmp_path):
     np.testing.assert_array_equal(h_frz[0].weights, adv_f[0].weights)
 
 
-@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+@needs_real_logs
 def test_lightbump_transfer_on_a_real_roomba_log(compose, tmp_path):
     log = CLEMSON / "LightBump_R3_wall_1.txt"
     cfg = compose("experiment=lightbump_transfer", "adviser=frozen", f"real.path={log}",
@@ -107,13 +106,13 @@ def test_ensemble_members_differ_and_each_feeds_the_real_gvfs(compose, tmp_path)
     assert np.abs(Y[:, first[0]] - Y[:, first[1]]).max() > 1e-6 and np.abs(Y[:, first[1]] - Y[:, first[2]]).max() > 1e-6
 
 
-@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+@needs_real_logs
 def test_loo_calibration_never_reads_the_scored_log(compose, tmp_path, monkeypatch):
     """transfer.calibration.mode=loo: the adviser's simulator is calibrated on the pool's other logs only."""
     import transfer.sim2real.calibration.cache as cal
     from transfer.sim2real import calibrate_sim, simulate_sessions
 
-    logs = sorted(CLEMSON.glob("*.txt"))[:3]
+    logs = sorted(CLEMSON.glob("LightBump_*.txt"))[:3]
     read = []
     real_read_logs = cal.read_logs
     monkeypatch.setattr(cal, "read_logs", lambda paths, **kw: (read.append([str(p) for p in paths]),
@@ -165,7 +164,7 @@ def test_the_seed_varies_the_advisers_session_as_configured(compose):
         vary_session(node, [{"path": "arena.walls.3.distance", "low": 0, "high": 1}], 0)
 
 
-@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+@needs_real_logs
 def test_advisers_from_recorded_logs_leave_the_scored_log_out_by_content(compose, tmp_path, monkeypatch):
     """adviser.source=logs: the adviser learns the pool's other logs, one stream each; a copy of the scored log under
     another name is left out too (content, not name); sim+logs learns simulated sessions and the logs."""
@@ -173,7 +172,7 @@ def test_advisers_from_recorded_logs_leave_the_scored_log_out_by_content(compose
 
     import transfer.sim2real.sources as src
 
-    logs = sorted(CLEMSON.glob("*.txt"))[:3]
+    logs = sorted(CLEMSON.glob("LightBump_*.txt"))[:3]
     twin = tmp_path / "renamed_copy_of_the_scored_log.txt"
     shutil.copy(logs[0], twin)
     pool = "[" + ",".join(str(p) for p in [*logs, twin]) + "]"
@@ -200,12 +199,12 @@ def test_advisers_from_recorded_logs_leave_the_scored_log_out_by_content(compose
         adviser_plan(compose(*over, "adviser=bank"))
 
 
-@pytest.mark.skipif(not CLEMSON.exists(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+@needs_real_logs
 def test_nested_selection_runs_for_advisers_from_logs(compose, tmp_path):
     """transfer.calibration.nested=true is what the report asks for on a logs-loo cell: with adviser.source=logs and
     logs_loo it adds one selection run per other log of the pool (leaving out that log and the scored one); with no
     leave-one-out anywhere in the pipeline it is refused, naming both settings."""
-    logs = sorted(CLEMSON.glob("*.txt"))[:3]
+    logs = sorted(CLEMSON.glob("LightBump_*.txt"))[:3]
     pool = "[" + ",".join(str(p) for p in logs) + "]"
     cfg = compose("experiment=lightbump_transfer", "adviser=warm_start", "adviser.source=logs", f"adviser.logs={pool}",
                   "transfer.calibration.nested=true", f"real.path={logs[0]}", f"paths.root={tmp_path}")

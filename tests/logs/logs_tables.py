@@ -4,15 +4,15 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pytest
+from real_data import CLEMSON, CLEMSON_FILES, needs_real_logs  # noqa: F401  (re-exported)
 
 from irobot.logs.schema import FIELDS, conform
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-#: ../shared/real/clemson-roomba-lightbump relative to the project root (never copied into the project).
-CLEMSON_DIR = PROJECT_ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
-CLEMSON_FILES = sorted(CLEMSON_DIR.glob("LightBump_*.txt")) if CLEMSON_DIR.is_dir() else []
-needs_clemson = pytest.mark.skipif(not CLEMSON_FILES, reason=f"real Roomba logs not found in {CLEMSON_DIR}")
+#: the real Roomba logs: ../shared/real/clemson-roomba-lightbump beside the project (never copied into it), else
+#: runs/data/clemson-roomba after `make real-data` (tests/real_data.py)
+CLEMSON_DIR = CLEMSON
+needs_clemson = needs_real_logs
 
 
 def random_table(robot: str, n: int = 400, seed: int = 0, derived: bool = True) -> pd.DataFrame:

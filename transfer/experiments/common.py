@@ -5,6 +5,7 @@ evaluate against the ideal, write the outputs (predictions, plots, config, ``sum
 experiment combines the same pieces around its own topology and learners."""
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import time
@@ -113,13 +114,28 @@ def sweep_name(cfg) -> str:
     return "single"
 
 
+#: The trackers this process made (:func:`tracker_for`), by store, experiment and settings: the jobs of a sweep that one
+#: process runs (the joblib launcher's workers run many) open the store and look the experiment up once.
+_trackers: dict = {}
+
+
 def tracker_for(cfg, name: str | None = None) -> Tracker:
     """The Tracker of ``cfg.tracking`` for this experiment (or ``name``): the experiment of comparable runs, described
-    (``transfer.infra.dashboard``) when it is created."""
+    (``transfer.infra.dashboard``) when it is created.  One per process and store (a sqlite store that has gone from
+    disk since is opened again)."""
     settings = OmegaConf.to_object(cfg.tracking)
     exp = settings.experiment_name or name or cfg.experiment.name
     note = dashboard.experiment_note(exp, str(cfg.experiment.description), str(cfg.experiment.family))
-    return tracker_from(settings, exp, dashboard.experiment_tags(note))
+    key = (str(Path.cwd()), settings.uri, exp, settings.artifact_root, settings.enabled, settings.retries, note)
+    tracker = _trackers.get(key)
+    if tracker is None or not _store_exists(tracker):
+        tracker = _trackers[key] = tracker_from(settings, exp, dashboard.experiment_tags(note))
+    return tracker
+
+
+def _store_exists(tracker: Tracker) -> bool:
+    uri = tracker.uri or ""
+    return not uri.startswith("sqlite:///") or Path(uri[len("sqlite:///"):]).exists()
 
 
 def stage_tracker(tracker: Tracker) -> Tracker:
@@ -139,23 +155,36 @@ def _job_overrides() -> tuple[list, bool]:
     sweep (then only the swept ones, with all their values, from the sweep's ``multirun.yaml``)."""
     try:
         from hydra.core.hydra_config import HydraConfig
-        from hydra.core.override_parser.overrides_parser import OverridesParser
         from hydra.types import RunMode
 
         hc = HydraConfig.get()
     except (ValueError, ImportError):
         return [], False
-    parser = OverridesParser.create()
     keep = lambda o: not any(o.key_or_group == k or o.key_or_group.startswith(k + ".") or  # noqa: E731
                              o.key_or_group.startswith(k + "/") for k in _NAMELESS)
     if hc.mode == RunMode.MULTIRUN:
         for folder in (Path(hc.runtime.output_dir).parent, Path(hc.sweep.dir)):
             f = folder / "multirun.yaml"
             if f.exists():
-                task = OmegaConf.load(f).hydra.overrides.task
-                return [o for o in parser.parse_overrides(list(task)) if o.is_sweep_override() and keep(o)], True
+                return [o for o in _sweep_overrides(str(f), f.stat().st_mtime_ns) if keep(o)], True
         return [], True
-    return [o for o in parser.parse_overrides(list(hc.overrides.task)) if keep(o)], False
+    return [o for o in _parser().parse_overrides(list(hc.overrides.task)) if keep(o)], False
+
+
+@functools.lru_cache(maxsize=1)
+def _parser():
+    from hydra.core.override_parser.overrides_parser import OverridesParser  # heavy: only a job that names its run
+
+
+    return OverridesParser.create()
+
+
+@functools.lru_cache(maxsize=8)
+def _sweep_overrides(path: str, mtime_ns: int) -> tuple:
+    """The swept overrides of a sweep's ``multirun.yaml`` (parsed once per process: every job of the sweep reads the
+    same file)."""
+    task = OmegaConf.load(path).hydra.overrides.task
+    return tuple(o for o in _parser().parse_overrides(list(task)) if o.is_sweep_override())
 
 
 def _stem_prefix(paths) -> str:
@@ -423,7 +452,7 @@ def run_topology_experiment(cfg, table: Mapping[str, np.ndarray], signal_ranges,
     tracker = tracker_for(cfg)
     ev = cfg.evaluation
     name = run_name(cfg, cfg.experiment.name)
-    with tracker.run(name, run_tags(cfg, extra_tags)) as run:
+    with tracker.run(name, run_tags(cfg, extra_tags), batch=True) as run:
         run.log_params(run_params(cfg))
         learned = learn(topology, table, progress=cfg.progress)
         metrics, details = evaluate(topology, table, learned.Y, ev.window, checkpoints_of(cfg), ev.eps_tail)

@@ -147,7 +147,8 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
     tags = {k: v for k, v in stage_tags(cfg, inputs, plan, "real", {**base, **calibration.tags()}).items()
             if k != "experiment"}
     name = run_name(cfg, inputs.arm.name, selection_for)
-    with (stages if selection_for else tracker).run(name, _selection_tags(run_tags(cfg, tags), selection_for)) as run:
+    with (stages if selection_for else tracker).run(name, _selection_tags(run_tags(cfg, tags), selection_for),
+                                                    batch=True) as run:
         run.log_params(run_params(cfg, inputs.arm))
         learned = learn(topo, table, hordes, progress=cfg.progress)
         metrics, details = evaluate(topo, table, learned.Y, ev.window, checkpoints_s(cfg, t), ev.eps_tail,
@@ -163,7 +164,7 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
         ids = adviser_ids(advisers, plan.uris)
         if ids:
             run.set_tags({"advisers": ",".join(ids)[:5000]})
-        weight_files = _log_mixtures(run, learned, advisers, dt, out_dir, metrics, path.stem)
+        weight_files = _log_mixtures(run, learned, advisers, dt, out_dir, metrics, path.stem, cfg.plot.enabled)
         files = write_outputs(cfg, out_dir, topo, table, learned, metrics, details, run.run_id, tracker.uri,
                               extra_summary={"advisers": ids}) + weight_files
         log_results(run, metrics, details, files)
@@ -174,9 +175,10 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
     return metrics
 
 
-def _log_mixtures(run, learned, advisers, dt: float, out_dir: Path, metrics: dict, log_name: str) -> list:
+def _log_mixtures(run, learned, advisers, dt: float, out_dir: Path, metrics: dict, log_name: str,
+                  plot: bool = True) -> list:
     """The weights of the arm's online combinations over time: MLflow curves (``bank/weight/<i>``,
-    ``safe/weight/<i>``), the bank's settle time and top hypothesis, and a figure each."""
+    ``safe/weight/<i>``), the bank's settle time and top hypothesis, and a figure each (``plot``: ``plot.enabled``)."""
 
     files = []
     for layer, (steps, W) in learned.result.mixture_weights.items():
@@ -192,6 +194,7 @@ def _log_mixtures(run, learned, advisers, dt: float, out_dir: Path, metrics: dic
             run.set_tags(tags)
         else:
             metrics["safe/final_weight_scratch"] = float(W[-1, 0, 0])
-        files.append(plot_weights(Path(out_dir) / f"{prefix}_weights.png", steps * dt, W, labels,
-                                  title=f"{log_name}: weights of the {'bank' if prefix == 'bank' else 'safe arm'}"))
+        if plot:
+            files.append(plot_weights(Path(out_dir) / f"{prefix}_weights.png", steps * dt, W, labels,
+                                      title=f"{log_name}: weights of the {'bank' if prefix == 'bank' else 'safe arm'}"))
     return files

@@ -27,7 +27,7 @@ from typing import Iterable, Mapping, Sequence
 
 __all__ = ["STAGES", "REPORTS", "SUMMARY_METRICS", "experiment_tags", "stages_note", "reports_note", "view_tag",
            "sweep_view", "view_id", "ui_base", "ui_command", "run_link", "view_link", "report_command", "next_steps",
-           "experiment_note", "NOTE_SHA_TAG", "publish"]
+           "experiment_note", "NOTE_SHA_TAG", "publish", "scored_tag", "rel_path"]
 
 STAGES, REPORTS = "stages", "reports"
 #: The per-run means over the evaluated GVFs that make runs comparable at a glance (``experiments.common``).
@@ -102,16 +102,24 @@ def view_id(sweep: str) -> str:
     return f"sweep-{slug}" + ("" if slug == sweep else f"-{_sha(sweep)[:6]}")
 
 
+def scored_tag(sweep: str) -> str:
+    """The run tag (value "1") by which a sweep's report marks the runs it scored each arm with under
+    leave-one-log-out (the sweep's view shows those when a step size is swept)."""
+    return f"loo/{sweep}"
+
+
 def sweep_view(sweep: str, group_by: Sequence[tuple[str, str]], arms: Iterable[str] = (),
-               params: Sequence[str] = ()) -> dict:
-    """The runs page state of a sweep: its runs on real logs, grouped by ``group_by`` (``(mode, key)``: ``("tag", "arm")``,
-    ``("param", "learner.alpha")``; averaged), the groups of ``arms`` collapsed (one row per group), the summary
-    metrics, ``real_log``, ``seed`` and ``params`` as columns."""
+               params: Sequence[str] = (), scored: str | None = None) -> dict:
+    """The runs page state of a sweep: its runs on real logs (``scored``: only those with that tag, see
+    :func:`scored_tag`), grouped by ``group_by`` (``(mode, key)``: ``("tag", "arm")``, ``("param", "learner.alpha")``;
+    averaged), the groups of ``arms`` collapsed (one row per group), the summary metrics, ``real_log``, ``seed`` and
+    ``params`` as columns."""
     cols = [f"metrics.`{m}`" for m in SUMMARY_METRICS] + [f"params.`{p}`" for p in params] + \
         ["tags.`real_log`", "tags.`seed`"]
     widths = {"attributes.`Run Name`": 240, **{f"metrics.`{m}`": 170 for m in SUMMARY_METRICS}}
     keys = [{"mode": mode, "groupByData": key} for mode, key in group_by]
-    return {"searchFilter": f"tags.`sweep/{sweep}` = '1' and tags.log_role = 'real'", "orderByKey": "attributes.start_time", "orderByAsc": False,
+    flt = f"tags.`sweep/{sweep}` = '1' and tags.log_role = 'real'" + (f" and tags.`{scored}` = '1'" if scored else "")
+    return {"searchFilter": flt, "orderByKey": "attributes.start_time", "orderByAsc": False,
             "startTime": "ALL", "lifecycleFilter": "Active", "modelVersionFilter": "All Runs", "datasetsFilter": [],
             "selectedColumns": cols, "columnOrder": ["attributes.`Run Name`", *cols], "columnWidths": widths,
             "groupBy": {"aggregateFunction": "average", "groupByKeys": keys} if keys else None,
@@ -131,6 +139,11 @@ def _rel(p: Path) -> str:
         return str(p.resolve().relative_to(Path.cwd().resolve()))
     except ValueError:
         return str(p)
+
+
+def rel_path(p) -> str:
+    """A path as the console shows it: relative to the working directory when it lies below it."""
+    return _rel(Path(p))
 
 
 def ui_base(tracking_uri: str, port: int = DEFAULT_PORT) -> str:
@@ -161,14 +174,16 @@ def view_link(experiment_id: str, vid: str) -> str:
     return f"#/experiments/{experiment_id}/runs?{ML_MODE}&viewStateShareKey={vid}"
 
 
-def report_command(target: str, tracking_uri: str | None = None, out: Path | None = None) -> str:
-    """The command that makes (or updates) the report of ``target`` again, from this working directory."""
+def report_command(target: str, tracking_uri: str | None = None, out: Path | None = None,
+                   extra: Sequence[str] = ()) -> str:
+    """The command that makes (or updates) the report of ``target`` again, from this working directory (``extra``:
+    more arguments, as they are)."""
     parts = [_rel(Path(sys.executable)), "-m", "transfer.report", _shell(target)]
     if tracking_uri:
         parts += ["--tracking-uri", _shell(tracking_uri)]
     if out:
         parts += ["--out", _shell(_rel(Path(out)))]
-    return " ".join(parts)
+    return " ".join(parts + [_shell(str(x)) for x in extra])
 
 
 def _shell(s: str) -> str:
@@ -191,16 +206,18 @@ def next_steps(tracking_uri: str, report_md: Path, again: str, links: Mapping[st
 
 # ------------------------------------------------------------------------------------------ after a report
 def publish(main, reports, sweep: str, report_run_id: str, group_by: Sequence[tuple[str, str]], arms: Iterable[str],
-            params: Sequence[str] = (), keep: int = 5) -> dict:
+            params: Sequence[str] = (), keep: int = 5, scored_tag: str | None = None) -> dict:
     """After a report: the sweep's saved view in the experiment of comparable runs (``main``, a Tracker) and the
     report among the latest ones in its description -- unless someone edited the description (its hash differs
-    from the one written here last), which is then left as it is.  Returns the links (label -> ``#/...``)."""
+    from the one written here last), which is then left as it is.  ``scored_tag``: the view shows only the runs with
+    that tag (those the report scored each arm with, :func:`scored_tag`).  Returns the links (label -> ``#/...``)."""
     vid = view_id(sweep)
     tags = main.experiment_tags()
     old = tags.get(VIEW_PREFIX + vid)
     created = json.loads(old).get("createdAt") if old else None
-    name = f"{sweep}: by " + " × ".join(k for _, k in group_by)
-    key, value = view_tag(vid, name, sweep_view(sweep, group_by, arms, params), created)
+    name = f"{sweep}: by " + " × ".join(k for _, k in group_by) + (
+        ", at the step sizes chosen leave-one-log-out" if scored_tag else "")
+    key, value = view_tag(vid, name, sweep_view(sweep, group_by, arms, params, scored_tag), created)
     new = {key: value}
     links = {"the runs of this sweep, by arm": view_link(main.experiment_id, vid),
              "its report run": run_link(reports.experiment_id, report_run_id)}

@@ -11,7 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_predictions", "plot_learning_curves", "plot_weights", "plot_zero_shot_vs_ratio", "save_figure"]
+__all__ = ["plot_predictions", "plot_learning_curves", "plot_weights", "plot_zero_shot_vs_ratio", "plot_ratios_per_log",
+           "save_figure"]
 
 
 def save_figure(fig, path: Path, dpi: int = 110) -> Path:
@@ -101,3 +102,46 @@ def plot_zero_shot_vs_ratio(path: Path, points: Mapping[str, tuple], title: str 
     if title:
         ax.set_title(title, fontsize=9)
     return save_figure(fig, path)
+
+
+def plot_ratios_per_log(path: Path, cells: Mapping[str, tuple], title: str = "", footer: str = "") -> Path:
+    """Each cell's AUC ratio per log, one row per cell (``cells[cell] = (log names, ratios, mean, ci_low, ci_high)``,
+    drawn top to bottom in the mapping's order): a marker per log (one marker and colour per log name, across rows),
+    the mean over logs as a bar with its 95 % interval; a line at 1 (no gain over learning from scratch).
+    ``footer``: a line of small print under the axes (where the figure comes from)."""
+    markers = "osD^vP*Xh<>"
+    logs = sorted({g for names, *_ in cells.values() for g in names})
+    style = {g: (markers[i % len(markers)], f"C{i % 10}") for i, g in enumerate(logs)}
+    fig, ax = plt.subplots(figsize=(8, 0.55 * len(cells) + 2.0))
+    rows = list(cells.items())
+    for y, (cell, (names, ratios, mean, lo, hi)) in enumerate(reversed(rows)):
+        for g, r in zip(names, ratios):
+            if np.isfinite(r):
+                m, c = style[g]
+                ax.scatter([r], [y], marker=m, color=c, s=44, zorder=3, label=g)
+        if np.isfinite(lo) and np.isfinite(hi):
+            ax.plot([lo, hi], [y, y], color="k", lw=1.4, zorder=2)
+        if np.isfinite(mean):
+            ax.plot([mean, mean], [y - 0.28, y + 0.28], color="k", lw=2.4, zorder=2)
+    ax.axvline(1.0, color="k", ls="--", lw=1)
+    ax.set_yticks(range(len(rows)), [c for c, _ in reversed(rows)])
+    ax.set_ylim(-0.7, len(rows) - 0.3)
+    ax.set_xlabel("AUC(arm) / AUC(from scratch) per log, at the step size chosen leave-one-log-out "
+                  "(< 1: learns faster); bar: mean, line: 95 % t-interval over logs", fontsize=8)
+    ax.grid(alpha=0.3, axis="x")
+    handles, labels = ax.get_legend_handles_labels()
+    seen = {}
+    for h, lab in zip(handles, labels):
+        seen.setdefault(lab, h)
+    if seen:
+        ax.legend(list(seen.values()), list(seen), fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    if title:
+        ax.set_title(title, fontsize=9)
+    if footer:
+        fig.text(0.01, 0.005, footer, fontsize=6.5, color="0.35", ha="left", va="bottom")
+    fig.tight_layout(rect=(0, 0.03 if footer else 0, 1, 1))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

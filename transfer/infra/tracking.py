@@ -8,6 +8,10 @@ A :class:`Tracker` is bound to one MLflow experiment; :meth:`Tracker.companion` 
 experiment (``<experiment>/<suffix>``, created on first use), so that an experiment's default view holds only runs
 that compare with each other.  New experiments are marked as model-training experiments (:data:`KIND_TAG`) and get
 a description (:data:`NOTE_TAG`) when one is given; neither is overwritten once set.
+
+``tracker.run(name, tags, batch=True)`` keeps what the block logs (params, metrics, tags) and sends it in one
+``log_batch`` when the run ends (also when it fails), instead of one store transaction per call: a job's run costs
+its creation, one batch (MLflow splits it into its own chunks), its artifacts and its end.
 """
 from __future__ import annotations
 
@@ -115,12 +119,17 @@ def sweep_filter(sweep: str) -> str:
 
 class Run:
     """One MLflow run being logged to (what :meth:`Tracker.run` yields).  With tracking disabled every method does
-    nothing and ``run_id`` is None."""
+    nothing and ``run_id`` is None.  ``batch``: params, metrics and tags are kept until :meth:`flush` (which
+    :meth:`Tracker.run` calls when the run ends) and sent in one ``log_batch``; artifacts are logged at once."""
 
-    def __init__(self, tracker: "Tracker", run_id: str | None):
+    def __init__(self, tracker: "Tracker", run_id: str | None, batch: bool = False):
         self.tracker = tracker
         self.run_id = run_id
         self.enabled = tracker.enabled and run_id is not None
+        self.batch = batch
+        self._params: dict = {}
+        self._metrics: list = []
+        self._tags: dict = {}
 
     def _call(self, fn):
         return _retry(fn, self.tracker.retries)
@@ -131,7 +140,14 @@ class Run:
 
             # MLflow allows [\w.\- /:] in a name: others (a glob's '*' in a config path) become '_'
             items = [Param(PARAM_NAME_BAD.sub("_", str(k))[:250], str(v)[:MAX_PARAM_LEN]) for k, v in params.items()]
-            self._call(lambda: self.tracker.client.log_batch(self.run_id, params=items))
+            if not self.batch:
+                self._call(lambda: self.tracker.client.log_batch(self.run_id, params=items))
+                return
+            for p in items:
+                if self._params.get(p.key, p).value != p.value:  # as MLflow refuses a param changed on a run
+                    raise ValueError(f"MLflow run {self.run_id}: param '{p.key}' logged twice with different values "
+                                     f"('{self._params[p.key].value}', then '{p.value}')")
+                self._params[p.key] = p
 
     def log_metrics(self, metrics: Mapping[str, float], step: int = 0) -> None:
         self.log_points((k, v, step) for k, v in metrics.items())
@@ -143,7 +159,9 @@ class Run:
 
             now = int(time.time() * 1000)
             ms = [Metric(k, float(v), now, int(s)) for k, v, s in points]
-            if ms:
+            if self.batch:
+                self._metrics += ms
+            elif ms:
                 self._call(lambda: self.tracker.client.log_batch(self.run_id, metrics=ms))
 
     def set_tags(self, tags: Mapping[str, str]) -> None:
@@ -151,7 +169,18 @@ class Run:
             from mlflow.entities import RunTag
 
             items = [RunTag(str(k), str(v)) for k, v in tags.items()]
+            if self.batch:
+                self._tags.update((t.key, t) for t in items)
+                return
             self._call(lambda: self.tracker.client.log_batch(self.run_id, tags=items))
+
+    def flush(self) -> None:
+        """Send what a batched run kept (one ``log_batch``; MLflow splits it into chunks of its size limits)."""
+        if not (self.enabled and (self._params or self._metrics or self._tags)):
+            return
+        params, metrics, tags = list(self._params.values()), self._metrics, list(self._tags.values())
+        self._params, self._metrics, self._tags = {}, [], {}
+        self._call(lambda: self.tracker.client.log_batch(self.run_id, metrics=metrics, params=params, tags=tags))
 
     def log_artifact(self, path, artifact_path: str | None = None) -> None:
         if self.enabled:
@@ -187,6 +216,7 @@ class Tracker:
         self.artifact_root = artifact_root
         self.initial_tags = {KIND_TAG: MODEL_TRAINING, **dict(experiment_tags or {})}
         self._experiment_id = None
+        self._companions: dict = {}
         self.uri = (uri if _client is not None else resolve_uri(uri)) if enabled else None
         if not enabled:
             return
@@ -240,8 +270,12 @@ class Tracker:
         first run: where the runs go that do not compare with this experiment's (stages, reports)."""
         if not self.enabled:
             return Tracker("", f"{self.experiment}/{suffix}", enabled=False)
-        return Tracker(self.uri, f"{self.experiment}/{suffix}", self.artifact_root, retries=self.retries,
-                       experiment_tags=experiment_tags, lazy=True, _client=self.client)
+        key = (suffix, tuple(sorted((experiment_tags or {}).items())))
+        if key not in self._companions:  # one per process and suffix: its experiment is looked up once
+            self._companions[key] = Tracker(self.uri, f"{self.experiment}/{suffix}", self.artifact_root,
+                                            retries=self.retries, experiment_tags=experiment_tags, lazy=True,
+                                            _client=self.client)
+        return self._companions[key]
 
     def experiment_tags(self) -> dict:
         return dict(_retry(lambda: self.client.get_experiment(self.experiment_id).tags, self.retries))
@@ -256,23 +290,26 @@ class Tracker:
                                                       order_by=["attributes.start_time DESC"]), self.retries)
 
     @contextmanager
-    def run(self, run_name: str, tags: Mapping[str, str] | None = None, run_id: str | None = None):
+    def run(self, run_name: str, tags: Mapping[str, str] | None = None, run_id: str | None = None,
+            batch: bool = False):
         """A new run, as a :class:`Run` handle: ``with tracker.run(name, tags) as run: run.log_metrics(...)``.  It
         ends FINISHED; FAILED (with ``traceback.txt``) if the block raises; KILLED on SIGTERM / Ctrl-C.  ``run_id``:
-        reopen that run instead (RUNNING again, renamed, tags added) to update it."""
+        reopen that run instead (RUNNING again, renamed, tags added) to update it.  ``batch``: what the block logs
+        is sent in one ``log_batch`` as the run ends (:class:`Run`), also when it fails."""
         if not self.enabled:
             yield Run(self, None)
             return
         if run_id is None:
             r = _retry(lambda: self.client.create_run(self.experiment_id, run_name=run_name, tags=dict(tags or {})),
                        self.retries)
-            handle = Run(self, r.info.run_id)
+            handle = Run(self, r.info.run_id, batch=batch)
         else:
-            handle = Run(self, run_id)
+            handle = Run(self, run_id, batch=batch)
             _retry(lambda: self.client.update_run(run_id, status="RUNNING", name=run_name), self.retries)
             handle.set_tags(dict(tags or {}))
         try:
             yield handle
+            handle.flush()
         except BaseException as e:
             # a crash leaves a FAILED run with its traceback; an interruption (SIGTERM, Ctrl-C) a KILLED one
             status = "KILLED" if isinstance(e, (KeyboardInterrupt, SystemExit)) else "FAILED"
@@ -280,6 +317,10 @@ class Tracker:
                 import tempfile
                 import traceback
 
+                try:
+                    handle.flush()  # what was logged before the failure, as an unbatched run would have it
+                except Exception as flush_error:  # (or the flush itself failed: what it kept is gone)
+                    log.warning("MLflow run %s: could not log what it kept (%s)", handle.run_id, flush_error)
                 with tempfile.TemporaryDirectory() as d:
                     tb = Path(d) / "traceback.txt"
                     tb.write_text("".join(traceback.format_exception(e)))

@@ -14,6 +14,7 @@ from transfer.infra import dashboard
 from transfer.infra.locks import locked
 from transfer.infra.tracking import Tracker, resolve_uri, sweep_tag
 from transfer.report import stats
+from transfer.report.answer import answer
 from transfer.report.build import build_report
 from transfer.report.diagnostics import ZERO_SHOT
 from transfer.report.query import runs_table
@@ -22,14 +23,18 @@ from transfer.sim2real.arms import BASELINE
 
 log = logging.getLogger(__name__)
 
-__all__ = ["report", "main"]
+__all__ = ["report", "main", "answer_lines"]
 
 
 def report(target: str, tracking_uri: str = "sqlite:///runs/mlflow.db", out_root: Path = Path("runs/reports"),
-           log_to_mlflow: bool = True, smooth_s: float = stats.SMOOTH_S) -> tuple[pd.DataFrame, dict, Path]:
+           log_to_mlflow: bool = True, smooth_s: float = stats.SMOOTH_S, title: str | None = None, kind: str = "",
+           command: str = "") -> tuple[pd.DataFrame, dict, Path]:
     """Report ``target`` (an experiment or a sweep): ``(table, metrics, out_dir)``; with ``log_to_mlflow`` the
-    table's ``attrs["dashboard"]`` holds the report run's id and the UI links (``transfer.infra.dashboard.publish``)."""
-    from mlflow.tracking import MlflowClient
+    table's ``attrs["dashboard"]`` holds the report run's id and the UI links (``transfer.infra.dashboard.publish``).
+    ``title``: report.md's heading (default: the target); ``kind``: what the logs are ("real", "surrogate"), for the
+    answer's sentence; ``command``: how the report was made, under its figure.  ``attrs["answer"]``: the answer
+    (:mod:`transfer.report.answer`)."""
+    from mlflow.tracking import MlflowClient  # heavy (seconds to import): only a report pays it
 
     uri = resolve_uri(tracking_uri)
     runs = runs_table(uri, target)
@@ -37,9 +42,10 @@ def report(target: str, tracking_uri: str = "sqlite:///runs/mlflow.db", out_root
     df, metrics, doc = build_report(runs, client, smooth_s)
     out_dir = Path(out_root) / target
     with locked(out_dir):  # one report of a target at a time: its files, its one report run
-        files = write_report(df, doc, out_dir, target)
+        files = write_report(df, doc, out_dir, title or target, kind, command, target=target)
         if log_to_mlflow:
             df.attrs["dashboard"] = _log_report(client, uri, runs, df, doc, target, metrics, files)
+    df.attrs["answer"] = answer(df, doc, title or target, kind)
     return df, metrics, out_dir
 
 
@@ -103,14 +109,33 @@ def _log_report(client, uri: str, runs: pd.DataFrame, df: pd.DataFrame, doc: dic
         for f in files:
             run.log_artifact(f, "report")
         run.set_tags({"mlflow.note.content": _run_note(df, target)})
-    group = [("tag", "arm")] + [("param", h) for h in doc.get("swept", [])]
+    # with a swept step size the sweep's view shows the runs each arm is scored at (leave-one-log-out), by arm: its
+    # averages are the report's AUC per arm; with nothing swept, every real run of the sweep, by arm
+    scored = _mark_scored(client, runs, doc, target) if doc.get("swept") else None
+    group = [("tag", "arm")]
     if df.learner.nunique() > 1:
         group.append(("param", "learner.step_size"))
     if df.setting.nunique() > 1:
         group.insert(0, ("tag", "setting"))
     links = dashboard.publish(main, reports, target, run.run_id, group, sorted(set(df.arm)),
-                              params=list(doc.get("swept", [])))
+                              params=list(doc.get("swept", [])), scored_tag=scored)
     return {"run_id": run.run_id, "experiment_id": reports.experiment_id, "links": links}
+
+
+def _mark_scored(client, runs: pd.DataFrame, doc: dict, target: str) -> str:
+    """Tag (:func:`transfer.infra.dashboard.scored_tag`) the runs the report scored each arm with under
+    leave-one-log-out, on every log where it was scored; untag those a former report of ``target`` marked and this
+    one does not.  Returns the tag."""
+    tag = dashboard.scored_tag(target)
+    keep = {i for cell in doc["cells"].values() for log, used in cell["runs_used"].get("loo", {}).items()
+            if cell["log_status"]["loo"].get(log, {}).get("status") == stats.SCORED for i in used["scored"]}
+    experiments = sorted(set(runs.experiment_id.astype(str)))
+    had = {r.info.run_id for r in client.search_runs(experiments, f"tags.`{tag}` = '1'", max_results=50000)}
+    for run_id in sorted(had - keep):
+        client.delete_tag(run_id, tag)
+    for run_id in sorted(keep - had):
+        client.set_tag(run_id, tag, "1")
+    return tag
 
 
 PRINT_COLS = ["arm", "sim_domain", "learner", "n_logs", "n_seeds", "selected_loo", "auc_nrmse", "auc_ratio_loo",
@@ -129,19 +154,43 @@ def main(argv=None) -> int:
     p.add_argument("--smooth-s", type=float, default=stats.SMOOTH_S,
                    help="seconds over which learning curves are smoothed for the time to threshold (default: "
                         "%(default)s, about one turn of the spinning robots)")
+    p.add_argument("--title", help="report.md's heading and the figures' titles (default: the target)")
+    p.add_argument("--kind", default="", choices=["", "real", "surrogate"],
+                   help="what the logs are, said in the answer's sentence (make run: real or surrogate)")
+    p.add_argument("--answer", action="store_true",
+                   help="end on the answer instead of the full table: one row per arm (AUC ratio at the LOO step "
+                        "size, its 95 %% interval over logs, the worst log), one sentence, the figure and the report")
     a = p.parse_args(argv)
     os.environ.setdefault("MLFLOW_CONFIGURE_LOGGING", "false")  # MLflow's INFO lines are not this command's output
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    df, metrics, out_dir = report(a.target, a.tracking_uri, a.out, not a.no_log, a.smooth_s)
+    default_uri, default_out = p.get_default("tracking_uri"), p.get_default("out")
+    extra = [x for flag, value in (("--title", a.title), ("--kind", a.kind)) if value for x in (flag, value)]
+    again = dashboard.report_command(a.target, a.tracking_uri if a.tracking_uri != default_uri else None,
+                                     a.out if a.out != default_out else None, extra + (["--answer"] if a.answer else
+                                                                                       [])) + \
+        (" --no-log" if a.no_log else "")
+    df, metrics, out_dir = report(a.target, a.tracking_uri, a.out, not a.no_log, a.smooth_s, a.title, a.kind, again)
+    links = df.attrs.get("dashboard", {}).get("links", {})
+    steps = dashboard.next_steps(resolve_uri(a.tracking_uri), out_dir / "report.md", again, links)
+    if a.answer:
+        print("\n".join(steps[1:] + [""] + answer_lines(df.attrs["answer"], out_dir)))
+        return 0
     pd.set_option("display.width", 200)
     for setting, g in df.groupby("setting"):
         print(f"{setting}:")
         print(g[[c for c in PRINT_COLS if c in g]].to_string(index=False, float_format="%.3f"))
         for s in g.get("sentence", pd.Series(dtype=object)).dropna():
             print(f"  {s}")
-    default_uri, default_out = p.get_default("tracking_uri"), p.get_default("out")
-    again = dashboard.report_command(a.target, a.tracking_uri if a.tracking_uri != default_uri else None,
-                                     a.out if a.out != default_out else None) + (" --no-log" if a.no_log else "")
-    links = df.attrs.get("dashboard", {}).get("links", {})
-    print("\n".join(dashboard.next_steps(resolve_uri(a.tracking_uri), out_dir / "report.md", again, links)))
+    print("\n".join(steps))
     return 0
+
+
+def answer_lines(the, out_dir: Path) -> list[str]:
+    """The end of ``--answer``: what the table is, the table, the sentence, the figure's and the report's paths."""
+    lines = [f"{the.title}: AUC ratio = area under the NRMSE learning curve, arm / from scratch (below 1: learns "
+             "faster), each arm at the step size chosen leave-one-log-out", *the.table(), the.sentence]
+    fig = out_dir / "ratios_per_log.png"
+    if fig.exists():
+        lines.append(f"figure: {dashboard.rel_path(fig)}  (the ratio per arm and log)")
+    lines.append(f"report: {dashboard.rel_path(out_dir / 'report.md')}")
+    return lines

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from transfer.infra.plots import plot_zero_shot_vs_ratio
+from transfer.infra.plots import plot_ratios_per_log, plot_zero_shot_vs_ratio
+from transfer.report.answer import answer, figure_points, provenance
 from transfer.report.build import OUTCOME_TEXT, RULE_TEXT
 from transfer.report.diagnostics import ZERO_SHOT
 from transfer.report.diagnostics import diagnostic_text as _diagnostic_text
@@ -56,7 +57,7 @@ def _jsonable(x):
     return x
 
 
-REPORT_JSON_KEYS = """report.json: {"target", "swept": [hyperparameters], "rules": {rule: meaning},
+REPORT_JSON_KEYS = """report.json: {"target", "title", "swept": [hyperparameters], "rules": {rule: meaning},
   "outcomes": {outcome: meaning}, "code_versions": {code_version: counted runs}, "warnings": [text],
   "cells": {KEY: {"key", "setting", "arm", "sim_domain", "learner", "n_logs", "n_seeds", "seeds_vary", "runs_finished",
                   "runs_failed", "runs_running", "status", "calibration_mode": [modes], "nested_selection",
@@ -81,7 +82,10 @@ REPORT_JSON_KEYS = """report.json: {"target", "swept": [hyperparameters], "rules
                                                    "auc_ratio_loo"}}},]}},
   "sensitivity": {KEY: [{"learner.alpha", ..., "auc", "ci_low", "ci_high", "n_logs", "n_incomplete",
                          "complete"}]},
-  "diagnostics": {DIAG: run metric}}
+  "diagnostics": {DIAG: run metric},
+  "answer": {"rows": [{"cell": KEY, "auc_ratio_loo", "ci_low", "ci_high", "n_logs", "selected_loo", "worst_log",
+                       "worst_ratio"}] (best first), "baseline": {"auc_nrmse", "selected_loo"}, "n_logs", "kind",
+             "sentence"}}
 KEY: the arm (<arm>_<learner> for an adaptive step size; <setting>/ before it when several settings; /<sim domain>
 after it in a sim-real gap sweep).  outcome (per cell, scored log and rule): scored | failed | running | missing |
 not selectable without leakage | rule not applicable; only "scored" logs give numbers, and a ratio is over the logs
@@ -102,7 +106,11 @@ LOO-selected values (its "n_runs"), null unless every one of them has it ("missi
 "mean": the plain mean over the logs that have it, "n_logs" of them (of the cell's "of_logs" real logs)."""
 
 
-def write_report(df, doc, out_dir: Path, title: str) -> list:
+def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: str = "",
+                 target: str | None = None) -> list:
+    """Write the report's files to ``out_dir`` (``title``: its heading; ``kind``: what the logs are, "real" or
+    "surrogate", for the answer's sentence; ``command``: how it was made, printed under ``ratios_per_log.png``);
+    returns them.  ``doc["answer"]`` gets the answer (:mod:`transfer.report.answer`)."""
 
     import matplotlib
 
@@ -113,8 +121,18 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
     files = [out_dir / "report.csv", out_dir / "report.md", out_dir / "report.json"]
     df.to_csv(files[0], index=False)
     swept = doc.get("swept", [])
+    the = answer(df, doc, title, kind)
+    doc["answer"] = {"rows": [{"cell": r.key, "auc_ratio_loo": r.ratio, "ci_low": r.ci_low, "ci_high": r.ci_high,
+                               "n_logs": r.n, "selected_loo": r.selected, "worst_log": (r.worst or (None, None))[0],
+                               "worst_ratio": (r.worst or (None, None))[1]} for r in the.rows],
+                     "baseline": {"auc_nrmse": the.baseline_auc, "selected_loo": the.baseline_selected},
+                     "n_logs": the.n_logs, "kind": kind, "sentence": the.sentence}
     lines = [f"# {title}\n"]
     lines += [f"**Warning: {w}.**\n" for w in doc.get("warnings", [])]
+    lines += ["## The answer\n", "AUC ratio: the area under the NRMSE learning curve of each arm over that of learning "
+              "from scratch, per log at each arm's own step size chosen on the other logs (leave one log out), then "
+              "the mean over logs with a 95 % t-interval; the worst log is the one with the largest ratio. Per arm "
+              "and log: [ratios_per_log.png](ratios_per_log.png).\n", the.markdown(), "## The comparison\n"]
     lines += ["AUC ratio = AUC(arm) / AUC(none) of the NRMSE learning curve per real log (seeds averaged within a "
               "log), then the mean and 95 % intervals over logs (t; bootstrap), over the logs where both the arm and the "
               "baseline were scored (`n_logs_<rule>`; `n_logs`: the real logs the cell was run on). Each arm is scored "
@@ -179,7 +197,8 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
                 out_dir / "zero_shot_vs_ratio.png", points,
                 f"{title}: zero-shot error against the transfer ratio, one point per (cell, real log)"))
     files[1].write_text("\n".join(lines))
-    files[2].write_text(json.dumps(_jsonable({"target": title, **{k: v for k, v in doc.items() if k != "curves"}}),
+    files[2].write_text(json.dumps(_jsonable({"target": target or title, "title": title,
+                                              **{k: v for k, v in doc.items() if k != "curves"}}),
                                    indent=1))
     curves = doc.get("curves", {})
     if curves:
@@ -225,6 +244,12 @@ def write_report(df, doc, out_dir: Path, title: str) -> list:
         files.append(out_dir / "sensitivity.png")
         fig.savefig(files[-1], dpi=110)
         plt.close(fig)
+    points = figure_points(the)
+    if points:
+        files.append(plot_ratios_per_log(out_dir / "ratios_per_log.png", points,
+                                         f"{title}: AUC ratio per log at the step size chosen leave-one-log-out",
+                                         provenance(command or f"python -m transfer.report {title}",
+                                                    doc.get("code_versions", {}))))
     sub = df[(df.arm != BASELINE) | (df.learner != "fixed")]
     sub = sub[sub.auc_ratio_loo.notna()] if "auc_ratio_loo" in sub else sub.iloc[:0]
     if len(sub):

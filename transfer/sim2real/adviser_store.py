@@ -8,7 +8,9 @@ the adviser's predictions.  :func:`load_adviser` accepts a local path, ``runs:/R
 """
 from __future__ import annotations
 
+import functools
 import tempfile
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import pandas as pd
@@ -76,10 +78,28 @@ def log_adviser(run, adviser: Adviser, folder: Path, registered_name: str | None
     with tempfile.TemporaryDirectory() as d:
         model_dir = Path(d) / "adviser_model"
         mlflow.pyfunc.save_model(str(model_dir), python_model=str(code), artifacts={"adviser": str(folder)},
-                                 input_example=example)
+                                 input_example=example, pip_requirements=model_requirements())
         run.log_artifacts(model_dir, "adviser_model")
     if registered_name:
         out["registered"] = _register(run, registered_name)
+    return out
+
+
+#: What the adviser model's ``predict`` needs (``adviser_model.py``: MLflow, pandas, and ``gvf.advisers`` with numpy and
+#: scipy), pinned by :func:`model_requirements`; MLflow adds itself.
+MODEL_PACKAGES = ("gvf-transfer", "numpy", "pandas", "scipy", "cloudpickle")
+
+
+@functools.lru_cache(maxsize=1)
+def model_requirements() -> list[str]:
+    """The adviser model's pip requirements, :data:`MODEL_PACKAGES` pinned to the installed versions.  Given, they
+    spare MLflow inferring them, which loads the model in a subprocess (seconds per adviser)."""
+    out = []
+    for name in MODEL_PACKAGES:
+        try:
+            out.append(f"{name}=={version(name)}")
+        except PackageNotFoundError:  # run from a checkout without installing it: unpinned
+            out.append(name)
     return out
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from transfer.infra.tracking import flatten
 from transfer.sim2real.inputs import AdviserPlan, Variation
-from transfer.sim2real.simcache import sim_key, simulate_cached
+from transfer.sim2real.simcache import cache_path, sim_key, simulate_cached
 
 __all__ = ["check_variation", "vary_session", "session_seed", "simulate_sessions"]
 
@@ -67,14 +67,20 @@ def session_seed(seed: int, member: int, k: int) -> int:
 def simulate_sessions(node: dict, plan: AdviserPlan, member: int, tracker, run_name: str,
                       tags: Optional[dict] = None) -> list:
     """The simulated logs of adviser ``member`` in the sim config ``node``: ``plan.sessions`` sessions of
-    ``plan.duration_s``, each varied by its seed; each a ``stage=simulate`` run (cached ones too, tagged
-    ``cached``).  Returns ``[(table, sim key)]``."""
+    ``plan.duration_s``, each varied by its seed; each simulated one a ``stage=simulate`` run (a session another job
+    simulated is read from the cache without a run of its own, as a cached adviser is; one that another job finished
+    while this one waited for it is tagged ``cached``).  Returns ``[(table, sim key)]``."""
     tables = []
     for k in range(int(plan.sessions)):
         seed = session_seed(plan.seed, member, k)
         session = vary_session(dict(node, seed=seed, duration_s=float(plan.duration_s), gui=False), plan.variation, seed)
         key = sim_key(dict(session))
-        with tracker.run(f"{run_name}-{key}", {**(tags or {}), "stage": "simulate", "sim_key": key}) as run:
+        if cache_path(session, Path(plan.cache_dir)).exists():
+            table, key, _ = simulate_cached(session, Path(plan.cache_dir), progress=plan.progress)
+            tables.append((table, key))
+            continue
+        with tracker.run(f"{run_name}-{key}", {**(tags or {}), "stage": "simulate", "sim_key": key},
+                         batch=True) as run:
             table, key, cached = simulate_cached(session, Path(plan.cache_dir), progress=plan.progress)
             run.set_tags({"cached": str(cached)})
             run.log_params(flatten({"sim": session}))

@@ -19,7 +19,7 @@ from transfer.infra.locks import locked
 
 log = logging.getLogger(__name__)
 
-__all__ = ["sim_key", "simulate_cached"]
+__all__ = ["sim_key", "simulate_cached", "cache_path"]
 
 
 def sim_key(node: dict) -> str:
@@ -27,13 +27,20 @@ def sim_key(node: dict) -> str:
     return hashlib.sha256(json.dumps(node, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def cache_path(node: dict, cache_dir: Path) -> Path:
+    """Where the log of the simulation ``node`` describes is cached (it may not be there yet)."""
+    node = {**node, "gui": False}
+    key = sim_key({**node, "code_version": code_version()})  # a fix of the simulator is a new session
+    return Path(cache_dir) / f"sim-{key}.parquet"
+
+
 def simulate_cached(node: dict, cache_dir: Path, progress: bool = False) -> tuple[pd.DataFrame, str, bool]:
     """The log of the simulation ``node`` describes (a resolved ``sim`` config dict): (table, key, was_cached)."""
 
     node = dict(node)
     node["gui"] = False
-    key = sim_key({**node, "code_version": code_version()})  # a fix of the simulator is a new session
-    path = Path(cache_dir) / f"sim-{key}.parquet"
+    path = cache_path(node, cache_dir)
+    key = path.stem[len("sim-"):]
     with locked(path):
         if path.exists():
             table, _ = read_parquet(path)

@@ -8,17 +8,21 @@ leaves the scored log out of both, by content (:func:`transfer.sim2real.reallogs
 the nested selection runs for both (``transfer.sim2real.calibration.plan``)."""
 from __future__ import annotations
 
-from dataclasses import replace
+import copy
+import json
+from dataclasses import asdict, is_dataclass, replace
 from pathlib import Path
 from typing import Optional, Sequence
 
 from irobot.provenance import content_hash
+from transfer.infra.locks import locked, try_locked
 from transfer.sim2real.adviser_store import load_adviser
 from transfer.sim2real.bank import apply_hypothesis, hypothesis_label
 from transfer.sim2real.calibration.plan import CalibrationRecord, calibrate_sim, calibration_variants
 from transfer.sim2real.inputs import AdviserPlan, TransferInputs
 from transfer.sim2real.reallogs import read_real_log, without
 from transfer.sim2real.sessions import simulate_sessions
+from transfer.sim2real.simcache import sim_key
 from transfer.sim2real.training import train_adviser
 
 __all__ = ["obtain_advisers", "trains", "run_variants"]
@@ -51,7 +55,10 @@ def obtain_advisers(inputs: TransferInputs, plan: AdviserPlan, tracker, tags: Op
                     exclude: Sequence = (), run_prefix: Optional[str] = None) -> tuple[list, CalibrationRecord]:
     """``(advisers, record)``: the ``plan.n`` advisers of the arm, and what real logs their pipeline read
     (:class:`CalibrationRecord`; empty when loaded).  ``exclude``: the logs to leave out (:func:`run_variants`).
-    ``tags``: added to the ``simulate``/``adviser``/``calibrate`` runs."""
+    ``tags``: added to the ``simulate``/``adviser``/``calibrate`` runs.  Each adviser is made once, whoever needs it:
+    parallel jobs that need several first make those no other job is making (a claim lock per adviser under
+    ``plan.cache_dir/claims``), then take the others from the cache; a process keeps what it made or loaded for its
+    next jobs (a copy each, while the adviser's cache folder is there).  The order of the list is the members'."""
     if plan.n == 0:
         return [], CalibrationRecord()
     if plan.uris:
@@ -69,21 +76,60 @@ def obtain_advisers(inputs: TransferInputs, plan: AdviserPlan, tracker, tags: Op
         record = CalibrationRecord(mode="loo" if "loo" in (cal.mode, record.mode) else cal.mode if cal.mode != "none"
                                    else record.mode, logs_read=sorted(set(cal.logs_read) | set(record.logs_read)),
                                    key=cal.key)
-    advisers = []
-    for member in range(plan.n):
-        tables = []
-        mplan = plan
-        if node is not None:
-            mnode = node
-            if plan.bank is not None:  # one adviser per scene hypothesis; the hypothesis owns the settings it names
-                mnode, variation = apply_hypothesis(node, plan.bank.hypotheses[member], plan.variation,
-                                                     plan.bank.named)
-                mplan = replace(plan, variation=variation)
-            tables = simulate_sessions(mnode, mplan, member, tracker, f"{prefix}-simulate", tags)
-        advisers.append(train_adviser(inputs, mplan, tables + log_tables, member, tracker, f"{prefix}-adviser", tags))
+    # what an adviser is made from (not the arm, nor the real GVFs' step size: jobs of other arms share it)
+    common = _describe({"setting": inputs.setting, "questions": inputs.questions, "features": inputs.features,
+                        "form": inputs.learner.form, "feature_defaults": inputs.feature_defaults,
+                        "learner": plan.learner, "sessions": plan.sessions, "duration_s": plan.duration_s,
+                        "seed": plan.seed, "cache_dir": plan.cache_dir, "register": plan.register_name,
+                        "source": plan.source, "real": plan.real, "logs": [k for _, k in log_tables]})
+
+    def member_plan(member: int):
+        mnode, mplan = node, plan
+        if node is not None and plan.bank is not None:  # one adviser per hypothesis; it owns the settings it names
+            mnode, variation = apply_hypothesis(node, plan.bank.hypotheses[member], plan.variation, plan.bank.named)
+            mplan = replace(plan, variation=variation)
+        return mnode, mplan, sim_key({"common": common, "node": mnode, "variation": _describe(mplan.variation),
+                                      "member": member})
+
+    def make(member: int, mnode, mplan, key: str):
+        adviser = _made.get(key)
+        if adviser is not None and (Path(plan.cache_dir) / "advisers" / str(adviser.meta.get("adviser_key")) /
+                                    "adviser.json").exists():
+            return copy.deepcopy(adviser)
+        tables = [] if mnode is None else simulate_sessions(mnode, mplan, member, tracker, f"{prefix}-simulate", tags)
+        adviser = train_adviser(inputs, mplan, tables + log_tables, member, tracker, f"{prefix}-adviser", tags)
         if plan.bank is not None:
-            advisers[-1].meta["hypothesis"] = hypothesis_label(plan.bank.hypotheses[member])
-    return advisers, record
+            adviser.meta["hypothesis"] = hypothesis_label(plan.bank.hypotheses[member])
+        _made[key] = copy.deepcopy(adviser)
+        return adviser
+
+    plans = [member_plan(m) for m in range(plan.n)]
+    made, later = {}, []
+    for member, (mnode, mplan, key) in enumerate(plans):
+        if key in _made or plan.n == 1:
+            made[member] = make(member, mnode, mplan, key)
+            continue
+        # parallel jobs that need the same advisers each make those no other job is making, then take the others
+        with try_locked(Path(plan.cache_dir) / "claims" / f"adviser-{key}") as mine:
+            if mine:
+                made[member] = make(member, mnode, mplan, key)
+            else:
+                later.append(member)
+    for member in later:
+        mnode, mplan, key = plans[member]
+        with locked(Path(plan.cache_dir) / "claims" / f"adviser-{key}"):
+            made[member] = make(member, mnode, mplan, key)
+    return [made[m] for m in range(plan.n)], record
+
+
+#: The advisers this process made or loaded (:func:`obtain_advisers`), by what they are made from: the jobs of a sweep
+#: that one process runs share them (a copy each) as long as their cache folder is there.
+_made: dict = {}
+
+
+def _describe(x) -> str:
+    """A stable text of plain values, dataclasses and paths (for a key)."""
+    return json.dumps(x, sort_keys=True, default=lambda o: asdict(o) if is_dataclass(o) else str(o))
 
 
 def _log_tables(inputs: TransferInputs, plan: AdviserPlan, exclude: Sequence, record: CalibrationRecord) -> list:

@@ -58,7 +58,8 @@ def train_adviser(inputs: TransferInputs, plan: AdviserPlan, sim_tables: list, m
 
 def _train_and_log(inputs, plan, topo, learn_tables, folder, akey, member, tracker, run_name, tags) -> Adviser:
 
-    with tracker.run(f"{run_name}-{akey}", {**(tags or {}), "stage": "adviser", "adviser_key": akey}) as run:
+    with tracker.run(f"{run_name}-{akey}", {**(tags or {}), "stage": "adviser", "adviser_key": akey},
+                     batch=True) as run:
         run.log_params(flatten({"adviser": {"learner": asdict(plan.learner)}}))
         hordes = topo.build_hordes()
         for table in learn_tables:
