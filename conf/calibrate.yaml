@@ -15,7 +15,10 @@ seed: 0                   # CMA-ES seed (and the simulator seed of every candida
 budget: 49                # robot candidates in all, the nominal one included (each simulates its scene profile)
 out: conf/sim/domain/calibrated_robot.yaml   # the domain file; its stem is the domain's name (sim/domain=<stem>)
 plot: runs/calibrate/calibration_overlay.png   # before/after overlay (also an MLflow artifact); null: none
-n_jobs: -1                # parallel simulations (joblib/loky); -1: all cores
+n_jobs: -1                # parallel robot candidates (engine=local: joblib/loky workers); -1: all cores
+checkpoint_dir: ${paths.cache}/calibrations   # the search's state after each generation, calib-<key>.ckpt.pkl:
+                          # a killed run resumes from it when run again (removed once the domain file is written);
+                          # null: no checkpoint
 progress: true
 paths:                    # as transfer.app's (the tracking configs interpolate them)
   root: runs
@@ -49,6 +52,12 @@ hydra:
         out=conf/sim/domain/calibrated_robot.yaml   the domain file written (name = file stem)
         plot=PATH.png              the before/after overlay figure (plot=null: none)
         n_jobs=-1                  parallel robot candidates (-1: all cores)
+        engine=submitit            where the candidates run (short for calibrate/engine=submitit; default local):
+                                   calibrate.engine.cluster=local|slurm|debug, calibrate.engine.slurm.partition=...,
+                                   calibrate.engine.timeout_min=, .mem_gb=, .jobs_per_generation=
+                                   (conf/calibrate/engine/; docs/calibration.md: on a SLURM cluster)
+        checkpoint_dir=DIR         the search's state after each generation (calib-<key>.ckpt.pkl): the same command
+                                   resumes a killed calibration from its last generation; checkpoint_dir=null: none
         calibrate=lightbump        what is fitted (conf/calibrate/*.yaml; write your own file for another set);
                                    +calibrate.params.<path>=[low,high] adds or changes a range
         calibrate.scene_search.grid=5, calibrate.scene_search.refine=2   each log's scene: grid points per scene

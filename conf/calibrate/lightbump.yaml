@@ -9,6 +9,7 @@
 #             then refinement); written to the output domain's `scene_fit:` (informational), not to `scene:`.
 defaults:
   - objective: statistics   # objective=prediction (or calibrate/objective=prediction) for the adviser's zero-shot NRMSE
+  - engine: local           # engine=submitit (or calibrate/engine=submitit): the candidates as submitit jobs
   - _self_
 
 params:

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 import yaml
 from omegaconf import OmegaConf
+from real_data import CLEMSON, needs_real_logs
 
 from sim.config import ConfigError, compose, load
 from sim.record import record
@@ -26,7 +27,6 @@ from transfer.calibrate import app as calibrate_app
 from transfer.sim2real import calibration as cal
 
 ROOT = Path(__file__).resolve().parents[2]
-CLEMSON = ROOT.parent / "shared" / "real" / "clemson-roomba-lightbump"
 TRUTH = {"arena.walls.0.distance": 0.27, "domain.wheels.speed_gain_left": 1.15,
          "domain.wheels.speed_gain_right": 1.25}
 FAST = cal.SceneSearch(grid=3, refine=0)  # three walls per candidate: the tests' budget
@@ -290,7 +290,7 @@ def test_loo_calibration_never_reads_the_held_out_log_and_is_cached(tmp_path, mo
 
 
 # ----------------------------------------------------------------------------------- the app, on real logs
-@pytest.mark.skipif(not CLEMSON.is_dir(), reason=f"the real Roomba logs are not here ({CLEMSON})")
+@needs_real_logs
 def test_app_on_real_logs_writes_a_loadable_domain_and_an_mlflow_run(tmp_path):
     from mlflow.tracking import MlflowClient
 
@@ -300,8 +300,10 @@ def test_app_on_real_logs_writes_a_loadable_domain_and_an_mlflow_run(tmp_path):
     cfg = compose([f"real.path=[{logs[0]},{logs[1]}]", "budget=5", "seed=0", "n_jobs=1", "progress=false",
                    "calibrate.max_s=10", "calibrate.popsize=4", "calibrate.scene_search.grid=3",
                    "calibrate.scene_search.refine=0", f"out={out}", f"plot={tmp_path}/overlay.png",
-                   f"tracking.uri={uri}", f"tracking.artifact_root={tmp_path}/art"], config_name="calibrate")
+                   f"tracking.uri={uri}", f"tracking.artifact_root={tmp_path}/art",
+                   f"checkpoint_dir={tmp_path}/ckpt"], config_name="calibrate")
     res = calibrate_app.run_app(cfg, command="pytest")
+    assert list((tmp_path / "ckpt").glob("*.ckpt.pkl")) == []  # written during the search, removed once kept
     assert res.final <= res.initial and len(res.history) == 5
     text = out.read_text()
     assert "LightBump_R3_wall_1.txt  " + cal.file_sha256(logs[0]) in text
@@ -337,7 +339,8 @@ def test_help_lists_the_settings():
                          cwd=ROOT, timeout=120)
     assert out.returncode == 0, out.stderr
     for word in ("real.path=A.txt,B.txt", "budget=", "seed=", "out=", "calibrate.max_s", "stage=calibrate",
-                 "objective=prediction", "calibrate.scene_search"):
+                 "objective=prediction", "calibrate.scene_search", "engine=submitit", "calibrate.engine.cluster",
+                 "checkpoint_dir="):
         assert word in out.stdout
 
 
@@ -393,7 +396,7 @@ def test_cli_objective_prediction_writes_a_robot_domain_the_transfer_experiment_
     args = ["objective=prediction", "real=shipped", "real.format=csv", f"real.path={logs[0]},{logs[1]}", "budget=2",
             "calibrate.popsize=2", "calibrate.scene_search.grid=2", "calibrate.scene_search.refine=0",
             "calibrate.objective.session_s=4", "n_jobs=1", "progress=false", "tracking=none", "plot=null",
-            f"out={out}", f"hydra.run.dir={tmp_path}/hydra"]
+            f"out={out}", f"hydra.run.dir={tmp_path}/hydra", f"checkpoint_dir={tmp_path}/ckpt"]
     r = subprocess.run([sys.executable, "-m", "transfer.calibrate", *args], capture_output=True, text=True, cwd=ROOT,
                        timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]

@@ -8,6 +8,7 @@ The ``prediction`` objective's questions, features and learner are the composed 
 app's schema (:func:`experiment_inputs`)."""
 from __future__ import annotations
 
+import dataclasses
 import re
 import sys
 from pathlib import Path
@@ -18,10 +19,12 @@ from omegaconf import DictConfig, OmegaConf
 from sim.cli import rewrite_argv
 from sim.config import CONF_DIR
 from transfer.config import Config
+from transfer.infra.locks import locked
 from transfer.infra.tracking import Tracker
 from transfer.sim2real.calibration import objectives
-from transfer.sim2real.calibration.cache import read_logs
+from transfer.sim2real.calibration.cache import calibration_key, checkpoint_path, read_logs
 from transfer.sim2real.calibration.domain_file import write_domain
+from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.calibration.params import parse_params
 from transfer.sim2real.calibration.plot import overlay_plot
 from transfer.sim2real.calibration.scene import SceneSearch
@@ -85,7 +88,9 @@ def run_app(cfg, command: str | None = None) -> CalibrationResult:
     params = parse_params(c["params"])
     obj = objective_of(cfg)
     search = SceneSearch.from_node(c.get("scene_search"))
+    engine = Engine.from_node(c.get("engine"))
     logs = read_logs(paths, mapping=mapping, fmt=real.get("format"), max_s=c.get("max_s"))
+    ckpt = _checkpoint(cfg, c, logs, params, obj, search, sim_node, mapping, real.get("format"))
     out = Path(cfg.out)
     name = out.stem
     tracking = cfg.get("tracking")
@@ -100,9 +105,7 @@ def run_app(cfg, command: str | None = None) -> CalibrationResult:
     run_name = f"calibrate-{name}-seed{cfg.seed}"
 
     def work(run):
-        res = calibrate(sim_node, logs, params, obj, int(cfg.budget), int(cfg.seed), n_jobs=int(cfg.n_jobs),
-                        popsize=c.get("popsize"), sigma0=float(c.get("sigma0", 0.25)), sim_seed=c.get("sim_seed"),
-                        progress=bool(cfg.progress), scene_search=search)
+        res = _search(cfg, c, sim_node, logs, params, obj, search, engine, ckpt)
         write_domain(res, out, name=name, command=command)
         plot = Path(cfg.plot) if cfg.get("plot") else None
         if plot is not None:
@@ -113,12 +116,42 @@ def run_app(cfg, command: str | None = None) -> CalibrationResult:
         extra = c.get("evaluate_on") or []
         if extra:
             _print_evaluation(sim_node, res, extra, mapping, real.get("format"), obj, c.get("max_s"), search)
+        if ckpt is not None:
+            ckpt.unlink(missing_ok=True)  # the domain file (and the MLflow run) keep the result
         return res
 
     if tracker is None:
         return work(None)
     with tracker.run(run_name, tags) as run:
         return work(run)
+
+
+def _search(cfg, c: dict, sim_node: dict, logs: list[dict], params, obj, search: SceneSearch, engine: Engine,
+            ckpt: Path | None) -> CalibrationResult:
+    """The search, checkpointed to ``ckpt`` under its lock (two runs of one calibration do not write one file)."""
+    kw = dict(n_jobs=int(cfg.n_jobs), popsize=c.get("popsize"), sigma0=float(c.get("sigma0", 0.25)),
+              sim_seed=c.get("sim_seed"), progress=bool(cfg.progress), scene_search=search, engine=engine)
+    if ckpt is None:
+        return calibrate(sim_node, logs, params, obj, int(cfg.budget), int(cfg.seed), **kw)
+    with locked(ckpt):
+        print(f"checkpoint {ckpt}: " + ("found, resuming from its last generation" if ckpt.is_file() else
+                                          "written after each generation (the same command resumes from it)"))
+        return calibrate(sim_node, logs, params, obj, int(cfg.budget), int(cfg.seed), checkpoint=ckpt, **kw)
+
+
+def _checkpoint(cfg, c: dict, logs: list[dict], params, obj, search: SceneSearch, sim_node: dict, mapping,
+                fmt) -> Path | None:
+    """The search's checkpoint file (``checkpoint_dir``/calib-<key>.ckpt.pkl), keyed as the calibration cache keys
+    a calibration (:func:`transfer.sim2real.calibration.cache.calibration_key`) with the app's own settings (the
+    simulator seed, the logs' layout) added; None when ``checkpoint_dir=null``."""
+    folder = cfg.get("checkpoint_dir")
+    if folder in (None, "", "null"):
+        return None
+    extra = {"max_s": c.get("max_s"), "popsize": c.get("popsize"), "sigma0": float(c.get("sigma0", 0.25)),
+             "scene_search": dataclasses.asdict(search), "sim_seed": c.get("sim_seed"),
+             "real": {"mapping": mapping, "format": fmt}}
+    key = calibration_key([r["sha256"] for r in logs], params, int(cfg.budget), int(cfg.seed), sim_node, obj, extra)
+    return checkpoint_path(folder, key)
 
 
 def _terms(terms: dict) -> list[str]:
@@ -170,17 +203,19 @@ def _print_evaluation(sim_node, res, paths, mapping, fmt, obj, max_s, search) ->
 
 _LIST_ARG = re.compile(r"^(\+{0,2})(real\.path|calibrate\.evaluate_on)=([^\[\]'\"]*,[^\[\]'\"]*)$")
 _OBJECTIVE_ARG = re.compile(r"^(?:objective|calibrate\.objective\.name)=([A-Za-z_]\w*)$")
+_ENGINE_ARG = re.compile(r"^(?:engine|calibrate\.engine|calibrate\.engine\.name)=([A-Za-z_]\w*)$")
 
 
 def rewrite_list_args(args: list[str]) -> list[str]:
     """``real.path=A.txt,B.txt`` -> ``real.path=[A.txt,B.txt]`` (Hydra would read a bare comma as a sweep);
     ``objective=NAME`` and ``calibrate.objective.name=NAME`` -> ``calibrate/objective=NAME`` (the config group,
-    so that the objective's own settings come with it)."""
+    so that the objective's own settings come with it); likewise ``engine=NAME``, ``calibrate.engine=NAME`` and
+    ``calibrate.engine.name=NAME`` -> ``calibrate/engine=NAME``."""
     out = []
     for a in args:
-        m, o = _LIST_ARG.match(a), _OBJECTIVE_ARG.match(a)
+        m, o, e = _LIST_ARG.match(a), _OBJECTIVE_ARG.match(a), _ENGINE_ARG.match(a)
         out.append(f"{m.group(1)}{m.group(2)}=[{m.group(3)}]" if m else f"calibrate/objective={o.group(1)}" if o
-                   else a)
+                   else f"calibrate/engine={e.group(1)}" if e else a)
     return out
 
 

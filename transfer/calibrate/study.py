@@ -5,6 +5,9 @@ calibration never saw (leave-one-log-out)?
     python -m transfer.calibrate.study proxy --logs A.txt,B.txt,... --candidates 32 --out runs/calibrate/proxy.json
     python -m transfer.calibrate.study loo --logs A.txt,B.txt,... --budget 49 --popsize 8 \\
         --out runs/calibrate/loo-prediction.json objective=prediction
+    python -m transfer.calibrate.study calibrations --out runs/calibrate/pipeline.json experiment=lightbump_transfer \\
+        transfer.calibration.mode=loo transfer.calibration.nested=true transfer.calibration.logs=[A.txt,...] \\
+        transfer.calibration.objective=prediction transfer.calibration.budget=650 engine=submitit
 
 * ``proxy``: ``--candidates`` random robot candidates, drawn as the search's first generation draws them (the unit
   box's nominal point plus ``sigma0`` times a standard normal, clipped), each scored on every log with its scene
@@ -17,7 +20,10 @@ calibration never saw (leave-one-log-out)?
   and at the middle of the range of the walls the calibration fitted to the other logs; the same for the nominal
   robot (its fitted range: the calibration's profile of the nominal robot on the other logs).
 
-Both write their numbers to ``--out`` (JSON, updated as they go: a run that is stopped resumes where it was) and
+* ``calibrations``: every calibration a leave-one-log-out (nested) transfer sweep needs, computed ahead on the
+  engine and cached under the keys the pipeline asks for (:func:`pipeline_calibrations`).
+
+All write their numbers to ``--out`` (JSON, updated as they go: a run that is stopped resumes where it was) and
 print a table.  The simulator seed is the calibration's (common random numbers).
 """
 from __future__ import annotations
@@ -36,19 +42,23 @@ from omegaconf import OmegaConf
 
 from sim.config import compose, load
 from transfer.calibrate.app import experiment_inputs, objective_of, rewrite_list_args
+from transfer.config import adviser_plan
+from transfer.sim2real import calibrate_sim, run_variants
 from transfer.sim2real.calibration import objectives
 from transfer.sim2real.calibration.cache import calibrated, objective_node, read_logs
+from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.calibration.params import apply_params, nominal_value, parse_params, split_params
 from transfer.sim2real.calibration.scene import SceneSearch
 from transfer.sim2real.calibration.search import _evaluate, simulate
 
-__all__ = ["setting", "random_candidates", "zero_shot_grid", "spearman", "proxy_study", "loo_study", "main"]
+__all__ = ["setting", "random_candidates", "zero_shot_grid", "spearman", "proxy_study", "loo_study",
+           "pipeline_calibrations", "main"]
 
 
 def setting(overrides: list[str] = ()) -> dict:
     """The composed ``python -m transfer.calibrate`` config (``overrides`` as on its command line) as plain values: the sim
     node, the real logs' mapping, the parameters, the scene search, the objective, the prediction objective's inputs
-    (from the experiment) and the experiment's adviser session length."""
+    (from the experiment), the experiment's adviser session length and the engine (``engine=submitit ...``)."""
 
     cfg = compose(rewrite_list_args(list(overrides)), config_name="calibrate")
     real = OmegaConf.to_container(cfg.real, resolve=True)
@@ -57,7 +67,7 @@ def setting(overrides: list[str] = ()) -> dict:
             "mapping": {k: v for k, v in real.items() if k != "path"} if "options" in real else None,
             "params": parse_params(c["params"]), "search": SceneSearch.from_node(c.get("scene_search")),
             "sigma0": float(c.get("sigma0", 0.25)), "inputs": experiment_inputs(cfg), "objective": objective_of(cfg),
-            "full_s": float(cfg.transfer.sim_duration_s)}
+            "full_s": float(cfg.transfer.sim_duration_s), "engine": Engine.from_node(c.get("engine"))}
 
 
 def random_candidates(sim_node: dict, robot, n: int, seed: int, sigma: float) -> list[np.ndarray]:
@@ -189,7 +199,7 @@ def loo_study(paths: list[Path], budget: int, out: Path, popsize: int | None = N
         t0 = time.perf_counter()
         node, ckey, cached = calibrated(st["sim"], rest, st["mapping"], budget, seed, cache_dir, params=st["params"],
                                         objective=obj, n_jobs=n_jobs, popsize=popsize, sigma0=st["sigma0"],
-                                        scene_search=st["search"])
+                                        scene_search=st["search"], engine=st["engine"])
         t_cal = time.perf_counter() - t0
         doc = json.loads((Path(cache_dir) / f"calib-{ckey}.json").read_text())
         fit = node["domain"]["scene_fit"][key]
@@ -213,6 +223,63 @@ def loo_study(paths: list[Path], budget: int, out: Path, popsize: int | None = N
     return store.data
 
 
+def pipeline_calibrations(overrides: list[str], n_jobs: int = 2, out: Path | None = None) -> dict:
+    """Every calibration the transfer pipeline (``python -m transfer.app`` with ``overrides``, e.g.
+    ``experiment=lightbump_transfer transfer.calibration.mode=loo transfer.calibration.nested=true
+    transfer.calibration.logs=[...]``) needs for its scored logs (``transfer.calibration.logs``), computed ahead on
+    the engine: the scoring calibration of each log (the pool without it), then, nested, the selection calibrations
+    (the pool without it and one other log; a pair is one calibration), in that order.  Each is
+    :func:`transfer.sim2real.calibration.calibrated` with the arguments the pipeline's
+    :func:`transfer.sim2real.calibrate_sim` gives it, so it is cached under the key the pipeline asks for (checked:
+    the pipeline's own call then finds it cached), and checkpointed each generation, so the same command resumes a
+    stopped one.  Engine overrides (``engine=submitit``, ``calibrate.engine.*``) choose the engine.  Progress goes to
+    ``out`` (JSON)."""
+    args = rewrite_list_args(list(overrides))
+    eng_args = [a for a in args if a.startswith(("calibrate/engine=", "calibrate.engine."))]
+    rest = [a for a in args if a not in eng_args]
+    engine = Engine.from_node(OmegaConf.to_container(compose(eng_args, config_name="calibrate").calibrate.engine,
+                                                     resolve=True))
+    cfg = compose(rest, config_name="config")
+    plan = adviser_plan(cfg)
+    cp = plan.calibration
+    if cp.mode != "loo":
+        raise ValueError(f"transfer.calibrate.study calibrations: needs transfer.calibration.mode=loo (got "
+                         f"{cp.mode!r})")
+    store = _Store(out) if out is not None else None
+    done: dict = {}
+    order = []
+    for scored in cp.logs:
+        for sel, excl in run_variants(plan, Path(scored)):
+            key = tuple(sorted(Path(x).name for x in excl))
+            if key not in {k for k, _ in order}:
+                order.append((key, (sel, excl)))
+    order.sort(key=lambda t: len(t[0]))  # the scoring calibrations (one log left out) first
+    inputs = (cp.prediction or {}) if cp.objective == "prediction" else {}
+    for names, (_, excl) in order:
+        pool = [Path(p) for p in cp.logs if Path(p).name not in names]
+        t0 = time.perf_counter()
+        node, key, cached = calibrated(plan.sim, pool, mapping=cp.mapping, budget=int(cp.budget), seed=int(cp.seed),
+                                       cache_dir=Path(cp.cache_dir), n_jobs=n_jobs, max_s=cp.max_s,
+                                       objective=objective_node(cp.objective, **inputs), engine=engine, progress=True)
+        _, record = calibrate_sim(plan.sim, cp, excl)  # what the pipeline asks for: the same key, found cached
+        if record.key != key:
+            raise RuntimeError(f"transfer.calibrate.study calibrations: the pipeline's key {record.key} differs from "
+                               f"{key} (calibrate_sim and this study call calibrated differently)")
+        doc = json.loads((Path(cp.cache_dir) / f"calib-{key}.json").read_text())["result"]
+        done["-".join(names)] = {"left_out": list(names), "logs": [p.name for p in pool], "key": key,
+                                 "cached": cached, "seconds": time.perf_counter() - t0, "initial": doc["initial"],
+                                 "final": doc["final"], "candidates": len(doc["history"]),
+                                 "generations": doc["generations"], "simulations": doc["simulations"]}
+        print(f"left out {', '.join(names):58s} key {key}  {doc['initial']:.4f} -> {doc['final']:.4f}  "
+              f"({len(doc['history'])} candidates, {'cached' if cached else f'{time.perf_counter() - t0:.0f} s'})",
+              flush=True)
+        if store is not None:
+            store.data = {"settings": {"overrides": list(overrides), "engine": dataclasses.asdict(engine),
+                                       "cache_dir": str(cp.cache_dir)}, "calibrations": done}
+            store.save()
+    return done
+
+
 def _print_loo(d: dict) -> None:
     s = d["settings"]
     print(f"leave-one-log-out, objective {s['objective']}, budget {s['budget']} (popsize {s['popsize']}); zero-shot "
@@ -234,8 +301,9 @@ def _print_loo(d: dict) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m transfer.calibrate.study", description=__doc__.split("\n\n")[0])
-    ap.add_argument("what", choices=["proxy", "loo"])
-    ap.add_argument("--logs", required=True, help="comma-separated real logs")
+    ap.add_argument("what", choices=["proxy", "loo", "calibrations"])
+    ap.add_argument("--logs", default=None, help="comma-separated real logs (proxy, loo; calibrations: "
+                    "transfer.calibration.logs=[...] among the overrides)")
     ap.add_argument("--out", required=True, type=Path)
     ap.add_argument("--budget", type=int, default=49, help="loo: robot candidates per calibration")
     ap.add_argument("--popsize", type=int, default=None)
@@ -249,10 +317,17 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--n-jobs", type=int, default=2)
     ap.add_argument("--cache-dir", type=Path, default=Path("runs/cache/calibrations"))
     ap.add_argument("overrides", nargs="*", help="python -m transfer.calibrate overrides (objective=prediction, "
-                    "calibrate.scene_search.grid=3, ...)")
+                    "calibrate.scene_search.grid=3, engine=submitit, ...); calibrations: python -m transfer.app "
+                    "overrides (transfer.calibration.*) and the engine's")
     a = ap.parse_intermixed_args(argv)
-    paths = [Path(p) for p in a.logs.split(",") if p]
     t0 = time.perf_counter()
+    if a.what == "calibrations":
+        pipeline_calibrations(a.overrides, a.n_jobs, a.out)
+        print(f"({time.perf_counter() - t0:.0f} s)")
+        return
+    if not a.logs:
+        ap.error(f"{a.what}: --logs is required")
+    paths = [Path(p) for p in a.logs.split(",") if p]
     if a.what == "proxy":
         d = proxy_study(paths, a.candidates, a.out, [float(x) for x in a.proxy_s.split(",")], a.full_s, a.seed,
                         a.n_jobs, a.overrides)

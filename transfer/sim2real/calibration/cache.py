@@ -35,7 +35,7 @@ from transfer.sim2real.calibration.tracking import log_to_tracker
 log = logging.getLogger(__name__)
 
 __all__ = ["CAL_VERSION", "read_logs", "file_sha256", "calibration_key", "calibrated", "calibrated_loo",
-           "objective_node"]
+           "objective_node", "checkpoint_path"]
 
 # bump when the objective or the search changes meaning (invalidates cached calibrations).  2: the robot is fitted
 # jointly and each log's scene profiled out per candidate; the budget counts robot candidates; the prediction objective
@@ -78,7 +78,7 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
                objective: CalibrationObjective | dict | None = None, n_jobs: int = -1, max_s: float | None = None,
                popsize: int | None = None, sigma0: float = 0.25, progress: bool = False, tracker=None,
                run_name: str | None = None, tags: dict | None = None,
-               scene_search: SceneSearch | dict | None = None) -> tuple[dict, str, bool]:
+               scene_search: SceneSearch | dict | None = None, engine=None) -> tuple[dict, str, bool]:
     """The ``sim`` node with the robot calibrated on exactly ``real_paths`` (nothing else is read):
     ``(node, key, cached)``.
 
@@ -93,7 +93,11 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
     ``conf/calibrate/objective/<name>.yaml``; default ``statistics``); ``mapping``: the real logs' layout (a
     ``conf/real/*`` mapping dict, or None for built-in formats); ``tracker`` (a :class:`transfer.infra.tracking.Tracker`):
     when the calibration is computed, log it as a ``stage=calibrate`` run with the curve, the fitted parameters and
-    the overlay figure."""
+    the overlay figure.  ``engine`` (a ``calibrate.engine`` node or an
+    :class:`transfer.sim2real.calibration.engine.Engine`; default local, ``n_jobs`` workers): where the candidates
+    are evaluated; it does not change the result, so it is not in the key.  While it runs, the search checkpoints
+    each generation to ``<cache_dir>/calib-<key>.ckpt.pkl`` (:func:`checkpoint_path`); a calibration killed before
+    it finished resumes from there when asked for again, and the checkpoint is removed once the result is cached."""
 
     prm = _default_params() if params is None else (parse_params(params) if isinstance(params, dict)
                                                      else list(params))
@@ -114,8 +118,9 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
             return robot_node(sim_node, robot, [doc["fitted"][p.path] for p in robot], scene,
                               doc["scene_fit"]), key, True
         logs = read_logs(paths, mapping=mapping, max_s=max_s)
+        ckpt = checkpoint_path(cache_dir, key)
         result = calibrate(sim_node, logs, prm, obj, budget, seed, n_jobs=n_jobs, popsize=popsize, sigma0=sigma0,
-                           progress=progress, scene_search=search)
+                           progress=progress, scene_search=search, engine=engine, checkpoint=ckpt)
         if tracker is not None:
             t = {"stage": "calibrate", "calibration_key": key, "real_log": ",".join(n for n, _ in result.logs),
                  "objective": obj.name}
@@ -128,9 +133,16 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
                                           "scene_fit": result.node["domain"].get("scene_fit", {}) if scene else {},
                                           "node": result.node, "result": result.summary()}), default=str))
         os.replace(tmp, path)
+        ckpt.unlink(missing_ok=True)  # the cached result supersedes it
         log.info("calibrated on %s (%s): %.4f -> %.4f in %d simulations -> %s", [n for n, _ in result.logs], obj.name,
                  result.initial, result.final, result.simulations, path)
         return result.node, key, False
+
+
+def checkpoint_path(cache_dir: Path | str, key: str) -> Path:
+    """Where the search of the calibration ``key`` checkpoints each generation (:mod:`.checkpoint`):
+    ``<cache_dir>/calib-<key>.ckpt.pkl``, beside its cached result ``calib-<key>.json``."""
+    return Path(cache_dir) / f"calib-{key}.ckpt.pkl"
 
 
 def calibrated_loo(sim_node: dict, real_paths: Sequence[Path | str], held_out: Path | str, **kwargs):

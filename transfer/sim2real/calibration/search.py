@@ -15,13 +15,15 @@ parameter (``m``: distinct best points among the logs; 9 when the logs agree, 13
 **The optimiser**: CMA-ES (Hansen & Ostermeier 2001, *Completely derandomized self-adaptation in evolution
 strategies*; Hansen 2016, *The CMA Evolution Strategy: A Tutorial*) from the ``cma`` package, in the unit box
 ``[0, 1]^d`` of the robot parameters (each mapped linearly or logarithmically from its range), started at the
-nominal values with step size ``calibrate.sigma0``; each generation's candidates are evaluated in parallel
-(joblib/loky, ``n_jobs``).  Evaluation 0 is the nominal robot; ``budget`` counts robot candidates (each costs its
-profile's simulations), the last generation is cut to the budget.  Deterministic by ``seed``: CMA-ES draws from its
-own seeded state (saved and restored around each ``ask``), every simulation uses the same simulator seed (common
+nominal values with step size ``calibrate.sigma0``; each generation's candidates are evaluated in parallel on the
+engine (:mod:`transfer.sim2real.calibration.engine`: joblib/loky with ``n_jobs``, or submitit jobs here or on SLURM),
+and the search's state is checkpointed after each generation (:mod:`transfer.sim2real.calibration.checkpoint`), so
+that a killed search resumes to the same result.  Evaluation 0 is the nominal robot; ``budget`` counts robot
+candidates (each costs its profile's simulations), the last generation is cut to the budget.  Deterministic by
+``seed``: CMA-ES draws from its own seeded state (saved and restored around each ``ask``), every simulation uses the same simulator seed (common
 random numbers, so candidates differ only by their parameters), the profile's points depend only on the scores, and
-results come back in order, so the result does not depend on ``n_jobs``.  Related work fitting simulators to fixed
-offline real data: SimOpt (Chebotar et al. 2019, *Closing the sim-to-real loop*), DROPO (Tiboni et al. 2023,
+results come back in order, so the result does not depend on ``n_jobs`` or the engine.  Related work fitting
+simulators to fixed offline real data: SimOpt (Chebotar et al. 2019, *Closing the sim-to-real loop*), DROPO (Tiboni et al. 2023,
 *Domain randomization for robust policy optimization*, CMA-ES via nevergrad).
 
 A simulation's score is the objective's (:mod:`transfer.sim2real.calibration.objectives`): its ``score`` of the simulated session
@@ -32,20 +34,30 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import hashlib
+import json
+import logging
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
-from joblib import Parallel, delayed
+import pandas as pd
 from tqdm.auto import tqdm
 
+from irobot.provenance import code_version
 from sim.config import load
 from sim.simulation import Simulation
+from transfer.sim2real.calibration import checkpoint as ck
+from transfer.sim2real.calibration.engine import Engine, engine_pool
 from transfer.sim2real.calibration.objectives import CalibrationObjective, Target
 from transfer.sim2real.calibration.params import Param, apply_params, nominal_value, split_params
 from transfer.sim2real.calibration.scene import SceneSearch, profile, scene_of
 
-__all__ = ["simulate", "CalibrationResult", "calibrate", "evaluate_on", "scene_fit", "robot_node"]
+log = logging.getLogger(__name__)
+
+__all__ = ["simulate", "CalibrationResult", "calibrate", "evaluate_on", "scene_fit", "robot_node",
+           "checkpoint_fingerprint"]
 
 
 def simulate(node: dict):
@@ -157,20 +169,51 @@ def _unit_nominal(node: dict, params: list[Param]) -> np.ndarray:
     return np.asarray(x0)
 
 
+def checkpoint_fingerprint(base: dict, params: list[Param], x0: np.ndarray, objective: CalibrationObjective,
+                           search: SceneSearch, budget: int, seed: int, popsize: int, sigma0: float, target: Target,
+                           logs: list[dict], cma_version: str) -> str:
+    """What a checkpoint of :func:`calibrate` must match to be resumed: the simulated node (its seed and duration
+    set), the parameters and the start point, the objective and its settings, the scene search, the budget, seed,
+    population and step size, the logs (name, sha256, the table read) and the ``cma`` version.  Not the engine nor
+    ``n_jobs``, which do not change the result."""
+    return ck.fingerprint({"format": ck.FORMAT, "node": base, "params": [dataclasses.asdict(p) for p in params],
+                           "x0": [float(v) for v in x0], "objective": [objective.name, dataclasses.asdict(objective)],
+                           "search": dataclasses.asdict(search), "budget": int(budget), "seed": int(seed),
+                           "popsize": int(popsize), "sigma0": float(sigma0), "duration_s": target.duration_s,
+                           "settings": target.settings,
+                           "logs": [(r["name"], r["sha256"], _table_hash(r["table"])) for r in logs],
+                           "cma": cma_version})
+
+
+def _table_hash(table: pd.DataFrame) -> str:
+    """sha256 of a log table as read (its columns, rows and values: the layout and ``max_s`` applied)."""
+    h = hashlib.sha256(json.dumps([str(c) for c in table.columns]).encode())
+    h.update(pd.util.hash_pandas_object(table, index=True).to_numpy().tobytes())
+    return h.hexdigest()
+
+
 def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: CalibrationObjective,
               budget: int, seed: int, n_jobs: int = -1, popsize: int | None = None, sigma0: float = 0.25,
               sim_seed: int | None = None, progress: bool = False,
-              scene_search: SceneSearch | None = None) -> CalibrationResult:
+              scene_search: SceneSearch | None = None, engine: Engine | dict | None = None,
+              checkpoint: Path | str | None = None) -> CalibrationResult:
     """Fit the robot parameters of ``params`` (a resolved ``sim`` dict's ``domain.*`` ...) to the real ``logs`` (from
     :func:`transfer.sim2real.calibration.cache.read_logs`) with CMA-ES in ``budget`` robot candidates (the nominal one included),
     each log's scene (the ``arena.*`` parameters) profiled out per candidate by ``scene_search``; scored by
-    ``objective`` (:mod:`transfer.sim2real.calibration.objectives`); deterministic by ``seed``."""
-    import cma
+    ``objective`` (:mod:`transfer.sim2real.calibration.objectives`); deterministic by ``seed``.
+
+    ``engine`` (:class:`transfer.sim2real.calibration.engine.Engine` or a ``calibrate.engine`` node; default local):
+    where each generation's candidates are evaluated (``n_jobs``: the local engine's workers).  ``checkpoint``: a
+    file the search's state is written to after every generation (:mod:`.checkpoint`); when it exists, the search
+    resumes from it and gives the result the uninterrupted search gives.  The caller removes it once the result is
+    kept (:func:`transfer.sim2real.calibration.cache.calibrated` and the app do)."""
+    import cma  # heavy third-party import, only for a search
 
     if budget < 2:
         raise ValueError(f"budget: need at least 2 evaluations (the nominal one and a candidate), got {budget}")
     if not logs:
         raise ValueError("real.path: no real logs to calibrate on")
+    eng = engine if isinstance(engine, Engine) else Engine.from_node(engine)
     search = scene_search or SceneSearch()
     robot, scene = split_params(params)
     base = copy.deepcopy(sim_node)
@@ -196,8 +239,6 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
     total = budget if d else 1
 
     history, evals = [], []
-    bar = tqdm(total=total, unit="candidate", desc=f"calibrate {d} robot + {len(scene)} scene params on "
-               f"{len(logs)} log(s)", disable=not progress, mininterval=0.5)
     best = (math.inf, None, None)
 
     def record(u, res):
@@ -206,17 +247,49 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
         if res["f"] < best[0]:
             best = (res["f"], np.asarray(u), res)
         history.append((len(evals) - 1, res["f"], best[0]))
+
+    generations = 0
+    ckpt = Path(checkpoint) if checkpoint is not None else None
+    fp = checkpoint_fingerprint(base, params, x0, objective, search, budget, seed, pop, sigma0, target, logs,
+                                cma.__version__) if ckpt is not None else ""
+
+    def save_checkpoint():
+        if ckpt is not None:
+            ck.save(ckpt, {"fingerprint": fp, "code": code_version(), "es": es, "cma_state": cma_state,
+                           "evals": evals, "history": history, "generations": generations,
+                           "complete": len(evals) >= total})
+
+    state = ck.load(ckpt, fp) if ckpt is not None else None
+    if state is not None:
+        es, cma_state, generations = state["es"], state["cma_state"], int(state["generations"])
+        for u, res in state["evals"]:
+            record(u, res)
+        if history != state["history"]:
+            raise ValueError(f"calibration checkpoint {ckpt}: its history does not follow from its candidates "
+                             f"(a damaged file); delete it to start this calibration afresh")
+        if state.get("code") != code_version():
+            log.warning("calibration checkpoint %s was written by code %s, this is %s: resuming (the fingerprint of "
+                        "the inputs matches), but a change in the simulator or the objective would mix two codes in "
+                        "one search", ckpt, state.get("code"), code_version())
+        log.info("resuming the calibration from %s: %d of %d candidates, %d CMA-ES generation(s) done", ckpt,
+                 len(evals), total, generations)
+
+    bar = tqdm(total=total, initial=len(evals), unit="candidate", desc=f"calibrate {d} robot + {len(scene)} scene "
+               f"params on {len(logs)} log(s)", disable=not progress, mininterval=0.5)
+
+    def tick():
         bar.update(1)
         bar.set_postfix(best=f"{best[0]:.4f}", sims=sum(r["sims"] for _, r in evals), refresh=False)
 
-    generations = 0
-    with Parallel(n_jobs=n_jobs, backend="loky", return_as="generator") as par:
+    with engine_pool(eng, n_jobs) as pool:
         def run(batch):
-            return par(delayed(_evaluate)(base, robot, np.asarray(u), scene, search, target, objective)
-                       for u in batch)
+            return pool(_evaluate, [(base, robot, np.asarray(u), scene, search, target, objective) for u in batch])
 
-        for u, res in zip([x0], run([x0])):
-            record(u, res)
+        if not evals:
+            for u, res in zip([x0], run([x0])):
+                record(u, res)
+                tick()
+            save_checkpoint()
         while len(evals) < total:
             saved = np.random.get_state()
             np.random.set_state(cma_state)
@@ -228,10 +301,12 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
             results = []
             for u, res in zip(batch, run(batch)):
                 record(u, res)
+                tick()
                 results.append(res["f"])
             generations += 1
             if len(batch) == len(X):
                 es.tell(X, results)
+            save_checkpoint()
     bar.close()
     f_best, u_best, res_best = best
 
