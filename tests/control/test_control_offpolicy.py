@@ -70,6 +70,34 @@ def test_question_row_equals_the_question_table_bit_for_bit():
             assert got[name] == col[k], (name, k)
 
 
+@pytest.mark.parametrize("action", [0.7, 1.5, -0.2, float("nan"), float("inf"), 5, -1, True])
+def test_question_row_refuses_an_action_that_the_offline_check_refuses(action):
+    """A non-integer action (0.7 used to be truncated to 0: forward, rho = 1 / mu) or one outside the codes: the
+    packet-by-packet row refuses what question_table (irobot.actions.check_actions) refuses."""
+    df = _log(T=3, seed=1)
+    df["action"] = df["action"].astype(float if not isinstance(action, bool) else object)
+    df.loc[1, "action"] = action
+    with pytest.raises((PolicyError, LogFormatError, ValueError)):
+        question_table(df, QUESTIONS, FEATURES, "log")
+    row = QuestionRow(QUESTIONS, FEATURES)
+    row(df.iloc[0].to_dict())
+    with pytest.raises(PolicyError, match="action"):
+        row(df.iloc[1].to_dict())
+
+
+@pytest.mark.parametrize("action", [0, 1.0, np.int64(2), np.float64(1.0), np.uint8(0)])
+def test_question_row_takes_integer_codes_of_any_type_as_the_offline_check_does(action):
+    df = _log(T=2, seed=1)
+    df["action"] = df["action"].astype(type(action) if not isinstance(action, int) else np.int64)
+    df.loc[1, "action"] = action
+    table, _ = question_table(df, QUESTIONS, FEATURES, "log")
+    got = QuestionRow(QUESTIONS, FEATURES)
+    got(df.iloc[0].to_dict())
+    packet = {**df.iloc[1].to_dict(), "action": action}
+    assert got(packet)["rho/forward"] == table["rho/forward"][1] == (1.0 / df["mu"][1] if int(action) == FORWARD
+                                                                        else 0.0)
+
+
 def _topology(table, ranges, learner=GTD, prior=None, layers=None):
     recorded = list(table)
     return Topology(layers or [LayerDef("real", FEATURES, question_groups(QUESTIONS), prior=prior or [])],

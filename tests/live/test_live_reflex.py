@@ -11,12 +11,15 @@ reflex on a (hand-made, frozen) adviser's bump prediction.
 from __future__ import annotations
 
 import json
+import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-from live_helpers import STOP_TAIL, commands_tail, run_status
+from live_helpers import ROOT, STOP_TAIL, commands_tail, run_status
 
 from transfer.live.control import decisions_path
 from transfer.live.session import predictions_path, run_session
@@ -65,7 +68,8 @@ def test_live_reflex_reaches_the_robot_and_replays_to_the_same_decisions(virtual
     dec = pd.read_csv(decisions_path(s["capture"]))
     assert len(dec) == s["steps"] and s["control"]["firings"] == int(dec["fired"].sum()) >= 1
     first = int(np.flatnonzero(dec["fired"])[0])
-    assert dec["by"].iloc[first] == 1 and dec["action"].iloc[first] == 1  # the reflex backs off ...
+    assert dec["by"].iloc[first] == 1 and dec["decided_action"].iloc[first] == 1  # the reflex backs off ...
+    assert all(dec[c].dtype.kind in "if" for c in dec.columns)  # numbers only (latency_ms was np.float64(...) text)
     cmds = [(c["name"], c["data"]) for c in vc.commands()]
     back = ("drive_direct", [255, 106, 255, 106])  # right -150, left -150 mm/s: the reflex's back-off
     fwd = ("drive_direct", [0, 200, 0, 200])
@@ -88,7 +92,7 @@ def test_live_reflex_reaches_the_robot_and_replays_to_the_same_decisions(virtual
 def test_bumps_do_not_stop_a_closed_loop_session_but_cliffs_do(virtual_create, live_cfg, tmp_path):
     vc = virtual_create("realtime=false", "arena=box_room", "faults.bump_after_frames=150", "faults.bump_frames=3")
     cfg = live_cfg("experiment=reflex_control", "adviser=none", "reflex=none", "behaviour=wander",
-                   f"port={vc.port}", "duration_s=4")
+                   f"port={vc.port}", "duration_s=4", "max_backlog_s=60")  # realtime=false: frames come fast
     end = run_session(cfg)
     stats = vc.stop()
     assert (end.exit_code, end.status) == (0, "FINISHED"), end.reason  # the bump did not stop it ...
@@ -97,8 +101,56 @@ def test_bumps_do_not_stop_a_closed_loop_session_but_cliffs_do(virtual_create, l
     assert (dec["action"].iloc[150:200] == 1).any() and not (dec["action"].iloc[:150] == 1).any()
     vc2 = virtual_create("realtime=false", "arena=tape_floor", name="tape")
     cfg2 = live_cfg("experiment=reflex_control", "adviser=none", "reflex=none", "behaviour=wander",
-                    f"port={vc2.port}", "duration_s=30", f"out={tmp_path}/tape.oi")
+                    f"port={vc2.port}", "duration_s=30", f"out={tmp_path}/tape.oi", "max_backlog_s=60")
     end2 = run_session(cfg2)
     vc2.stop()
     assert end2.exit_code == 2 and "safety stop: cliff" in end2.reason, end2.reason
     assert commands_tail(vc2) == STOP_TAIL
+
+
+def test_a_reflex_session_ends_saying_what_the_reflex_did_and_mlflow_stays_off_the_console(virtual_create, tmp_path,
+                                                                                            env):
+    """As a new user runs it (the issue's command, shortened): ``python -m transfer.live`` against sim.serve, a fresh
+    MLflow store, an adviser trained first.  The last line, summary.json and the MLflow run give the reflex's
+    firings, the bumps and bumps per minute -- counted again here from the capture with a plain loop --; the decisions
+    sidecar holds numbers; MLflow's INFO lines (the store's creation, the model's signature) are not on the console."""
+    from mlflow.tracking import MlflowClient
+
+    from irobot.logs import load_log
+
+    vc = virtual_create("realtime=true", "arena=box_room", "faults.bump_after_frames=150", "faults.bump_frames=4")
+    capture = tmp_path / "reflex.oi"
+    r = subprocess.run(
+        [sys.executable, "-m", "transfer.live", "experiment=reflex_control", "adviser=frozen", "reflex=bump",
+         "reflex.source=adviser", "behaviour=wander", "duration_s=6", f"port={vc.port}", f"out={capture}",
+         f"paths.root={tmp_path / 'root'}", "transfer.sim_duration_s=5"],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    vc.stop()
+    assert r.returncode == 0, r.stderr[-3000:]
+    console = r.stdout + r.stderr
+    for noise in ("INFO mlflow", "Creating initial MLflow database tables", "Inferring model signature"):
+        assert noise not in console, (noise, console[-3000:])
+    last = r.stdout.strip().splitlines()[-1]
+    m = re.search(r"reflex bump: (\d+) firings? \((\d+) with a bumper closed\), (\d+) bumps? \(([\d.]+) per "
+                  r"minute\)", last)
+    assert m, last
+    firings, in_contact, bumps, rate = int(m[1]), int(m[2]), int(m[3]), float(m[4])
+    summary = json.loads(Path(str(capture) + ".summary.json").read_text())
+    c = summary["control"]
+    dec = pd.read_csv(decisions_path(capture))
+    assert all(dec[col].dtype.kind in "if" for col in dec.columns), dec.dtypes
+    # the reference: bump onsets of the frames learned, by a plain loop over the capture's bits
+    table, _ = load_log(capture, format="oi")
+    closed = (table["bump_left"].astype(bool) | table["bump_right"].astype(bool)).to_numpy()[:summary["steps"]]
+    onsets, before = 0, False
+    for b in closed:
+        onsets += int(b and not before)
+        before = b
+    assert onsets >= 1  # the bumper fault at frame 150, at least
+    assert (c["bumps"], c["firings"], c["firings_in_contact"]) == (bumps, firings, in_contact) == \
+        (onsets, int(dec["fired"].sum()), int(((dec["fired"] == 1) & closed[:len(dec)]).sum()))
+    assert c["bumps_per_min"] == pytest.approx(onsets / (summary["steps"] * 0.015 / 60.0))
+    assert rate == pytest.approx(c["bumps_per_min"], abs=0.05)
+    run = MlflowClient(summary["tracking_uri"]).get_run(summary["mlflow_run_id"])
+    assert run.data.metrics["control/bumps"] == onsets and run.data.metrics["control/firings"] == firings
+    assert run.data.metrics["control/bumps_per_min"] == pytest.approx(c["bumps_per_min"])

@@ -75,8 +75,10 @@ def test_create1_session_stops_with_pause_and_start(virtual_create, live_cfg):
 
 
 def test_cliff_while_driving_stops_the_robot(virtual_create, live_cfg):
-    """On the taped floor the cliff sensors see black tape: once it drives, the session stops the robot itself."""
-    vc = virtual_create("realtime=false", "arena=tape_floor")
+    """On the taped floor the cliff sensors see black tape and tiles: from this start (no cliff under the robot) the
+    spin reaches one 11 packets after it begins, and the session stops the robot itself."""
+    vc = virtual_create("realtime=false", "arena=tape_floor", "sim.arena.robot_start.x=-0.6",
+                        "sim.arena.robot_start.y=-0.6")
     cfg = live_cfg("experiment=lightbump_transfer", "adviser=none", f"port={vc.port}", "duration_s=20",
                    "behaviour=spin_constant")
     end = run_session(cfg)

@@ -22,7 +22,7 @@ from tqdm.auto import tqdm
 from irobot.actions import FORWARD, STOP
 from transfer.control.loop import ControlLoop
 
-__all__ = ["Episode", "run_episode", "forward_counterfactual", "LOG_COLUMNS"]
+__all__ = ["Episode", "run_episode", "forward_counterfactual", "forward_return", "LOG_COLUMNS"]
 
 #: the simulator columns an episode keeps per packet (besides the loop's record)
 LOG_COLUMNS = ("t", "bump_left", "bump_right", "cliff_left", "cliff_front_left", "cliff_front_right", "cliff_right")
@@ -42,6 +42,7 @@ class Episode:
     firings: list = field(default_factory=list)  # per firing: {"k", "cf_bump", "cf_first" (packets after k or -1)}
     timing: dict = field(default_factory=dict)
     rows: list | None = None  # every packet's full row (keep_rows=True)
+    truth: list = field(default_factory=list)  # sampled packets' true forward returns: {"k", "G", "first"}
 
     @property
     def n(self) -> int:
@@ -68,10 +69,42 @@ def forward_counterfactual(sim, wheels: tuple[float, float], horizon: int) -> in
     return first
 
 
+def forward_return(sim, wheels: tuple[float, float], gamma: float, horizon: int, bumped: bool) -> tuple[float, int]:
+    r"""The return of the question "bump onsets, discounted, if I drive forward from here" from the simulator's
+    current state, by driving ``wheels`` for ``horizon`` packets and coming back (save, drive, restore):
+
+        G_k = sum_{j=1}^{H} gamma^{j-1} c_{k+j},   c_{k+j} = 1 when a bumper is closed at packet k+j and none was at
+                                                  k+j-1 (the onset cumulant of ``transfer.sim2real.QuestionRow``),
+
+    with ``bumped``: whether a bumper is closed at packet k (the state the return starts from).  The tail beyond H is
+    at most gamma^H / (1 - gamma) per onset, and one onset at most per approach (a bumper held against a wall stays
+    closed).  Returns ``(G, packets to the first onset or -1)``."""
+    state = sim.save_state()
+    g, first, prev, w = 0.0, -1, bool(bumped), 1.0
+    try:
+        for j in range(1, horizon + 1):
+            row = sim.step(*wheels)
+            b = bool(row["bump_left"] or row["bump_right"])
+            if b and not prev:
+                g += w
+                if first < 0:
+                    first = j
+            prev = b
+            w *= gamma
+    finally:
+        sim.restore_state(state)
+    return g, first
+
+
 def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = True, horizon: int | None = None,
-                progress: bool = False, keep_rows: bool = False) -> Episode:
+                progress: bool = False, keep_rows: bool = False, truth_every: int = 0, truth_gamma: float = 0.0,
+                truth_horizon: int = 0) -> Episode:
     """``n_packets`` packets of the closed loop in ``sim``; the counterfactual at each firing (if ``counterfactual``
-    and the loop has a reflex).  ``horizon``: packets of the counterfactual (default: the reflex's)."""
+    and the loop has a reflex).  ``horizon``: packets of the counterfactual (default: the reflex's).
+
+    ``truth_every`` > 0: every that many packets (from packet ``truth_every`` on), the true return of "drive forward
+    from here" (:func:`forward_return`, discount ``truth_gamma``, ``truth_horizon`` packets) into
+    :attr:`Episode.truth` -- what the off-policy prediction of that packet estimates."""
     if loop.behaviour is None:
         raise ValueError("run_episode: the loop has no behaviour to drive the robot")
     horizon = int(horizon or (loop.reflex.horizon if loop.reflex is not None else 1))
@@ -80,7 +113,7 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
     cols["action"] = np.zeros(n_packets, dtype=np.int64)
     cols["mu"] = np.zeros(n_packets)
     forward = loop.behaviour.wheels(FORWARD)
-    firings, rows = [], [] if keep_rows else None
+    firings, rows, truth = [], [] if keep_rows else None, []
     bar = None
     if progress:
         bar = tqdm(total=n_packets, unit="pkt", desc="episode", mininterval=0.5, leave=False)
@@ -97,6 +130,12 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
         if keep_rows:
             rows.append(row)
         d = loop.step(row)
+        if truth_every and k and k % truth_every == 0:
+            t1 = time.perf_counter()
+            g, first = forward_return(sim, forward, truth_gamma, truth_horizon,
+                                      bool(row["bump_left"] or row["bump_right"]))
+            truth.append({"k": k, "G": g, "first": first})
+            cf_s += time.perf_counter() - t1
         if d.fired and counterfactual:
             t1 = time.perf_counter()
             firings.append({"k": k, "cf_first": forward_counterfactual(sim, forward, horizon)})
@@ -112,4 +151,4 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
     timing = {"wall_s": wall, "sim_s": sim_s, "learn_s": loop.learn_s, "decide_s": loop.decide_s,
               "counterfactual_s": cf_s, "max_step_ms": loop.max_step_s * 1e3,
               "packets_per_s": n_packets / wall if wall > 0 else float("nan")}
-    return Episode(cols, loop.record.arrays(), list(loop.names), sim.period, horizon, firings, timing, rows)
+    return Episode(cols, loop.record.arrays(), list(loop.names), sim.period, horizon, firings, timing, rows, truth)

@@ -142,18 +142,40 @@ class ControlLoop:
         return y
 
     def decide(self, packet: Mapping[str, float], y: np.ndarray) -> Decision:
-        """Step 3: the action of the transition k -> k+1."""
+        r"""Step 3: the action of the transition k -> k+1, and its probability given the history.
+
+        At an idle packet the reflex fires w.p. q (its :meth:`~Reflex.fire_probability`: 1 or 0 for the threshold
+        rule, a constant for the random reflex), so the action's probability is the mixture
+        mu(a) = q [a = a_r] + (1 - q) mu_b(a), a_r the response's first action (forced: a stop or a back-off).
+        For the threshold rule it is the reflex's mu when it fires, the behaviour's when not; for the random reflex,
+        mu_b(a_r) when it fires is read from a copy of the behaviour (its draw does not touch the real one's stream)."""
         value = reflex_values(y, self.idx) if self.reflex is not None else float("nan")
+        q = 0.0
         if self.reflex is not None:
+            q = self.reflex.fire_probability(value) if self.reflex.idle else 0.0
             r = self.reflex.step(value)
             if r is not None:
                 action, mu, fired = r
+                if fired and 0.0 < q < 1.0:  # a coin fired it: the behaviour might have taken a_r too
+                    mu = q * mu + (1.0 - q) * self._behaviour_prob(packet, action)
                 self.behaviour.interrupt()
                 left, right = self.reflex.wheels(action)
                 return Decision(action, mu, BY_REFLEX, fired, value, left, right)
         action, mu = self.behaviour.act(self.k + 1, packet)
+        if 0.0 < q < 1.0:  # the coin did not fire: the behaviour's action, unless it is a_r (then either)
+            mu = (1.0 - q) * mu + (q if action == self.reflex.first_action else 0.0)
         left, right = self.behaviour.wheels(action)
         return Decision(int(action), float(mu), BY_BEHAVIOUR, False, value, left, right)
+
+    def _behaviour_prob(self, packet: Mapping[str, float], action: int) -> float:
+        """mu_b(action | history) for the reflex's forced first action (a stop or a back-off), from a copy of the
+        behaviour: the probability of what it draws when it draws ``action``, else 0 -- exact for a behaviour whose
+        stop and back-off are forced or never drawn (``sim.behaviour.Wander``), checked."""
+        a, mu = copy.deepcopy(self.behaviour).act(self.k + 1, packet)
+        if a == action and mu != 1.0:
+            raise NotImplementedError(f"random reflex: the behaviour draws its first action ({action}) at random "
+                                      f"(mu {mu}): the mixture's mu needs the behaviour's whole distribution")
+        return float(mu) if a == action else 0.0
 
     def step(self, packet: Mapping[str, float]) -> Decision:
         """One packet: learn, predict, decide (recorded); returns the decision for the next transition."""
@@ -195,8 +217,8 @@ class ControlLoop:
                     raise ReplayMismatch(f"replay: packet {k}: the reflex's response (fired {self.reflex.length - 1 - remaining} "
                                          f"packets earlier) lasts {self.reflex.length} packets, but the log says the "
                                          f"behaviour decided here")
-            else:
-                got = self.reflex.fires(value)
+            else:  # a random reflex's coin cannot be thrown again: its firings are taken from the log
+                got = self.reflex.fires(value) if self.reflex.replayable else bool(fired[k])
                 if got:
                     remaining = self.reflex.length - 1
             if got != bool(fired[k]) or (got and by[k] != BY_REFLEX):

@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pandas as pd
 
-__all__ = ["onsets", "firing_table", "episode_metrics", "minute_bins", "FIRING_COLUMNS"]
+__all__ = ["onsets", "firing_table", "episode_metrics", "minute_bins", "prediction_error", "FIRING_COLUMNS"]
 
 FIRING_COLUMNS = ["k", "t_s", "minute", "value", "threshold", "in_contact", "bump_within_horizon", "cf_bump",
                   "cf_first_s", "false_alarm", "prevented"]
@@ -89,4 +89,32 @@ def episode_metrics(bump: np.ndarray, period_s: float, fired: pd.DataFrame) -> d
     if len(fired):
         out["control/firings_in_contact"] = float(fired["in_contact"].sum())
         out["control/firings_followed_by_bump"] = float(fired["bump_within_horizon"].sum())
+    return out
+
+
+def prediction_error(k: np.ndarray, pred: np.ndarray, truth: np.ndarray, period_s: float,
+                     scale: float | None = None) -> dict:
+    r"""The error of a prediction against its true return at sampled packets ``k`` (``truth``: the returns of
+    :func:`transfer.control.episode.forward_return`), over the episode and per minute m:
+
+        NRMSE_m = sqrt( mean_{k in minute m} (y_k - G_k)^2 ) / scale,   bias_m = mean_{k in minute m} (y_k - G_k),
+
+    ``scale``: the standard deviation of the true returns over all sampled packets (default; one per episode, so that
+    every prediction of the episode is scaled alike).  Returns ``{"nrmse", "bias", "scale", "n", "minutes": {m:
+    {"nrmse", "bias", "n"}}}`` (also ``nrmse_from_minute_2``: the error once the first minute has been learned)."""
+    k, pred, truth = np.asarray(k, dtype=np.int64), np.asarray(pred, float), np.asarray(truth, float)
+    if scale is None:
+        scale = float(np.std(truth)) if truth.size else float("nan")
+    err = pred - truth
+    minute = (k * period_s // 60.0).astype(np.int64) + 1
+
+    def block(sel) -> dict:
+        e = err[sel]
+        if not e.size or not scale > 0:
+            return {"nrmse": float("nan"), "bias": float("nan"), "n": int(e.size)}
+        return {"nrmse": float(np.sqrt(np.mean(e ** 2)) / scale), "bias": float(np.mean(e)), "n": int(e.size)}
+
+    out = {**block(np.ones(err.size, dtype=bool)), "scale": scale,
+           "nrmse_from_minute_2": block(minute >= 2)["nrmse"]}
+    out["minutes"] = {int(m): block(minute == m) for m in np.unique(minute)}
     return out

@@ -9,7 +9,7 @@ import numpy as np
 
 from transfer.infra.plots import save_figure
 
-__all__ = ["plot_episode", "plot_collisions_per_minute"]
+__all__ = ["plot_episode", "plot_collisions_per_minute", "plot_prediction_error"]
 
 
 def _plt():
@@ -69,4 +69,23 @@ def plot_collisions_per_minute(path: Path, curves: Mapping[str, dict], title: st
     ax.set_ylim(bottom=0)
     ax.set_title(title)
     ax.legend()
+    return save_figure(fig, path)
+
+
+def plot_prediction_error(path: Path, curves: Mapping[str, dict], title: str, ylabel: str = "NRMSE") -> Path:
+    """``curves[label] = {"minute": [...], "mean": [...], "low": [...], "high": [...], "n": int}``: the error of an
+    off-policy prediction against its true return, per minute of the episode, one line per learner setting."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 5.5))
+    for label, c in curves.items():
+        m = np.asarray(c["minute"], dtype=float)
+        line, = ax.plot(m, c["mean"], marker="o", ms=3, label=f"{label} (n={c['n']})")
+        lo, hi = np.asarray(c["low"], dtype=float), np.asarray(c["high"], dtype=float)
+        if np.isfinite(lo).any():
+            ax.fill_between(m, lo, hi, color=line.get_color(), alpha=0.12)
+    ax.set_xlabel("minute of the episode")
+    ax.set_ylabel(f"{ylabel} (mean, 95% t-interval over seeds)")
+    ax.set_ylim(bottom=0)
+    ax.set_title(title)
+    ax.legend(fontsize=7, ncol=2)
     return save_figure(fig, path)

@@ -23,20 +23,36 @@ length hands back to the behaviour, whose next ``forward`` has mu ~ 1.
 
 ``ReflexDef`` is plain data (also the schema of ``conf/reflex/*.yaml``); :class:`Reflex` is its state machine, one
 call per packet.
+
+**The random reflex** (``kind: random``, ``conf/reflex/random.yaml``, :class:`RandomReflex`): the control for
+firing itself.  The same response, fired at random times: when idle, at every packet, with probability q
+independently of everything (its own coin; the prediction is not read), so that it fires ``rate_per_min`` times a
+minute on average.  A response of L packets leaves 60 / period - r L idle packets a minute at r firings a minute,
+so q = r / (60 / period - r L) (:func:`fire_probability`).  The rate is that of a named reference cell on the same
+seed (``transfer.experiments.reflex_control`` reads it from the reference cell's run: ``match_*``), or given.
+
+mu with a random firing.  At an idle packet the action is the reflex's first one w.p. q, else the behaviour's, so
+mu(a) = q [a = a_r] + (1 - q) mu_b(a): the loop logs it (:meth:`Reflex.fire_probability`, 1 or 0 for the threshold
+reflex, for which mu stays the reflex's or the behaviour's).  The coin, once thrown, is part of the history (logged as
+``fired``): the response's later packets keep their mu.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from typing import List, Optional, Sequence
 
 import numpy as np
 
 from irobot.actions import BACKWARD, STOP, TURN_LEFT, TURN_RIGHT, wheel_commands
 
-__all__ = ["ReflexDef", "Reflex", "ReflexError", "SOURCES"]
+__all__ = ["ReflexDef", "Reflex", "RandomReflex", "ReflexError", "SOURCES", "KINDS", "make_reflex",
+           "fire_probability"]
 
 #: where the watched predictions come from: the arm's real GVFs (``real``), or its first frozen adviser (``adviser``)
 SOURCES = ("real", "adviser")
+#: what makes it fire: the watched prediction above the threshold, or a coin (the control for firing itself)
+KINDS = ("threshold", "random")
 
 
 class ReflexError(ValueError):
@@ -59,6 +75,13 @@ class ReflexDef:
     turn_s: float = 0.45
     turn_mm_s: float = 150.0
     horizon_s: float = 0.5  # "what followed": a bump within this long after a firing (factual and counterfactual)
+    kind: str = "threshold"  # threshold: fires when the watched prediction > threshold; random: a coin when idle
+    # kind random: firings per minute; null: the rate of the reference cell on the same seed (match_*)
+    rate_per_min: Optional[float] = None
+    match_sweep: Optional[str] = None  # kind random: the sweep holding the reference cell's runs
+    match_arm: str = "frozen"  # ... the reference cell: its arm (tag arm),
+    match_source: str = "adviser"  # ... what its reflex read (tag reflex_source),
+    match_threshold: Optional[float] = None  # ... its threshold (tag reflex_threshold; null: its only one)
 
     @property
     def enabled(self) -> bool:
@@ -73,6 +96,17 @@ class ReflexDef:
                               f"(<question>_<steps>), got {self.predictions!r}")
         if self.source not in SOURCES:
             raise ReflexError(f"{where}: source: expected one of {list(SOURCES)}, got {self.source!r}")
+        if self.kind not in KINDS:
+            raise ReflexError(f"{where}: kind: expected one of {list(KINDS)}, got {self.kind!r}")
+        if self.kind == "random":
+            if self.rate_per_min is None and not self.match_sweep:
+                raise ReflexError(f"{where}: rate_per_min: a random reflex needs its firing rate (firings per "
+                                  f"minute), or match_sweep: the sweep of the reference cell whose rate it matches")
+            if self.rate_per_min is not None and not (math.isfinite(self.rate_per_min) and self.rate_per_min >= 0):
+                raise ReflexError(f"{where}: rate_per_min: expected a number >= 0, got {self.rate_per_min!r}")
+            if self.stop_s <= 0 and self.backup_s <= 0:
+                raise ReflexError(f"{where}: backup_s: a random reflex's response must begin with a stop or a "
+                                  f"back-off (whose probability under the behaviour is 0 or 1: mu stays exact)")
         for key, ok, want in (("threshold", np.isfinite(self.threshold), "a finite number"),
                               ("stop_s", self.stop_s >= 0, ">= 0"), ("backup_s", self.backup_s >= 0, ">= 0"),
                               ("turn_s", self.turn_s >= period_s, f">= one packet ({period_s} s)"),
@@ -114,9 +148,21 @@ class Reflex:
         """Packets of one response."""
         return len(self._plan) + self.n_turn
 
+    #: whether an offline replay can re-derive each firing from the predictions (a random reflex's coin it cannot)
+    replayable = True
+
     def fires(self, value: float) -> bool:
         """The firing rule on the watched prediction (the largest of them): value > threshold."""
         return bool(value > self.threshold)
+
+    def fire_probability(self, value: float) -> float:
+        """The probability that it fires at an idle packet, given the history: 1 or 0 (the threshold rule)."""
+        return 1.0 if self.fires(value) else 0.0
+
+    @property
+    def first_action(self) -> Optional[int]:
+        """The response's first action when it is forced (a stop or a back-off); None when it is the turn's coin."""
+        return self._plan[0] if self._plan else None
 
     def step(self, value: float) -> Optional[tuple[int, float, bool]]:
         """The reflex's ``(action, mu, fired)`` for the next transition, given the watched prediction ``value`` at
@@ -143,6 +189,55 @@ class Reflex:
 
     def reset(self) -> None:
         self._k = -1
+
+
+class RandomReflex(Reflex):
+    """The random reflex: when idle it fires w.p. ``q`` at every packet (its own coin, drawn from ``rng``), whatever
+    the prediction; then the same response as :class:`Reflex`."""
+
+    replayable = False
+
+    def __init__(self, rdef: ReflexDef, period_s: float, rng: np.random.Generator, forward_mm_s: float = 200.0,
+                 q: float | None = None):
+        super().__init__(rdef, period_s, rng, forward_mm_s)
+        if q is None:
+            if rdef.rate_per_min is None:
+                raise ReflexError(f"reflex ({rdef.name}): rate_per_min: not resolved (match_sweep "
+                                  f"{rdef.match_sweep!r} is read by the experiment, before the reflex is made)")
+            q = fire_probability(rdef.rate_per_min, period_s, self.length)
+        if not 0.0 <= q <= 1.0:
+            raise ReflexError(f"reflex ({rdef.name}): the firing probability per idle packet must be in [0, 1], got {q}")
+        self.q = float(q)
+
+    def fires(self, value: float) -> bool:
+        return bool(self.rng.random() < self.q)
+
+    def fire_probability(self, value: float) -> float:
+        return self.q
+
+
+def fire_probability(rate_per_min: float, period_s: float, length: int) -> float:
+    r"""The per-idle-packet firing probability q of a random reflex that fires ``rate_per_min`` times a minute on
+    average: a minute holds N = 60 / period packets, r responses of L packets take r L of them, and q (N - r L) = r,
+    so q = r / (N - r L).  A rate that leaves no idle packet is refused."""
+    n = 60.0 / period_s
+    idle = n - rate_per_min * length
+    if rate_per_min < 0 or idle <= rate_per_min:
+        raise ReflexError(f"reflex: rate_per_min={rate_per_min:g}: at {length} packets a response, a minute "
+                          f"({n:.0f} packets) cannot hold that many firings")
+    return float(rate_per_min / idle)
+
+
+def make_reflex(rdef: ReflexDef, period_s: float, rng: np.random.Generator, forward_mm_s: float = 200.0,
+                rate_per_min: float | None = None) -> Reflex | None:
+    """The reflex of ``rdef`` (None for ``name: none``); a random one at ``rate_per_min`` (default: its own)."""
+    if not rdef.enabled:
+        return None
+    if rdef.kind == "random":
+        if rate_per_min is not None:
+            rdef = replace(rdef, rate_per_min=float(rate_per_min))
+        return RandomReflex(rdef, period_s, rng, forward_mm_s)
+    return Reflex(rdef, period_s, rng, forward_mm_s)
 
 
 def reflex_values(y: np.ndarray, idx: Sequence[int]) -> float:

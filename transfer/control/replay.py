@@ -1,7 +1,8 @@
 """The offline replay of a closed-loop live session: its capture (``.oi`` + ``.oi.times.csv``: the frames, as the
-offline OI reader finds them) and its decisions (``.oi.decisions.csv``: per frame the action, mu, who decided, whether
-the reflex fired) give the closed-loop log -- frame k with the action and mu decided on frame k-1 (frame 0: ``stop``,
-mu = 1) -- which :meth:`ControlLoop.replay` relearns packet by packet, checking each firing decision."""
+offline OI reader finds them) and its decisions (``.oi.decisions.csv``: per frame the action and mu sent for the
+transition it begins, who decided, whether the reflex fired; ``transfer.live.control``) give the closed-loop log --
+frame k with the action and mu sent after frame k-1 (frame 0: ``stop``, mu = 1), what the live GVFs learned from --
+which :meth:`ControlLoop.replay` relearns packet by packet, checking each firing decision."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -10,14 +10,23 @@ in the advisers' domain, cached), then ``control``: the episode (``transfer.cont
 """
 from __future__ import annotations
 
+import argparse
+import datetime as _dt
 import json
 import logging
+import os
+import platform
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from gvf.evaluation import mean_ci
+from irobot.paths import conf_dir
 from irobot.provenance import git_commit
 from sim.config import load
 from sim.simulation import Simulation
@@ -25,8 +34,8 @@ from transfer.config import adviser_plan, transfer_inputs
 from transfer.control.arm import control_topology
 from transfer.control.episode import run_episode
 from transfer.control.loop import BY_REFLEX, ControlLoop
-from transfer.control.metrics import episode_metrics, firing_table, onsets
-from transfer.control.plots import plot_episode
+from transfer.control.metrics import episode_metrics, firing_table, onsets, prediction_error
+from transfer.control.plots import plot_episode, plot_prediction_error
 from transfer.control.reflex import Reflex, ReflexDef
 from transfer.experiments.common import run_tags, sweep_name, tracker_for
 from transfer.infra.tracking import flatten, sweep_tag
@@ -145,3 +154,197 @@ def _write(cfg, out_dir: Path, topo, episode, fired: pd.DataFrame, metrics: dict
     files.append(out_dir / "summary.json")
     files[-1].write_text(json.dumps(summary, indent=1))
     return files
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# How close is the learned off-policy prediction to its true value?  (python -m transfer.experiments.reflex_control
+# offpolicy-error ...)
+# ------------------------------------------------------------------------------------------------------------------
+def compose_config(overrides) -> "DictConfig":
+    """The main app's config (``conf/config.yaml``) with ``overrides``, composed outside a Hydra app."""
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+def _setting_label(beta: float, lam: float) -> str:
+    return f"beta={beta:g} lambda={lam:g}" + (" (off-policy TD(lambda), IS)" if beta == 0 else " (GTD(lambda))")
+
+
+def offpolicy_error_seed(seed: int, settings: list[tuple[float, float]], root: str, every_s: float, horizon: int,
+                         overrides=()) -> dict:
+    r"""One seed of the off-policy error study: one wander episode of the virtual robot (``control.domain``, the
+    ``reality`` domain, no reflex: the same data for every learner setting), the true return of "drive forward from
+    here" at every ``every_s`` seconds (:func:`transfer.control.episode.forward_return`), and the prediction of the
+    question's GVF at those packets
+
+    * for each learner setting (beta, lambda) of ``settings``: the from-scratch real GVF (``adviser=none``) learning
+      on the episode's packets (replayed: :meth:`ControlLoop.replay`, the rows as the loop saw them, rho = pi / mu
+      of the logged actions), GTD(lambda) of ``gvf/learners/gtd.py`` Eqs. (1)-(4) at that beta (beta = 0: w stays 0,
+      so (3) is theta += alpha delta e with the importance-sampled trace (2): off-policy TD(lambda));
+    * the frozen sim-trained adviser (learned in ``sim.domain``, ``nominal``) and the ``frozen`` arm's real GVF (the
+      adviser's prediction as a feature), both as configured, learning in the loop.
+    """
+    cfg = compose_config(["experiment=reflex_control", "adviser=frozen", "reflex=none", f"seed={seed}",
+                          f"paths.root={root}", "progress=false", *overrides])
+    inputs = transfer_inputs(cfg)
+    plan = adviser_plan(cfg, inputs.arm)
+    tracker = tracker_for(cfg)
+    advisers, _ = obtain_advisers(inputs, plan, tracker, {"setting": inputs.setting, "arm": inputs.arm.name,
+                                                         "seed": str(seed), "stage": "adviser",
+                                                         "sim_domain": plan.sim_domain})
+    topo, hordes, _ = control_topology(inputs, advisers, plan.bank)
+    robot = load(robot_config(cfg))
+    period = robot.physics.stream_period_s
+    n = int(round(float(cfg.control.duration_s) / period))
+    q = inputs.questions[0]
+    steps = float(q.timescales[0])
+    gamma = 1.0 - 1.0 / steps
+    name = f"{q.name}_{int(steps)}"
+    every = int(round(every_s / period))
+    t0 = time.perf_counter()
+    with Simulation(robot) as sim:
+        loop = ControlLoop(topo, hordes, inputs.questions, inputs.features, sim.behaviour, None, ())
+        loop.warm_up()
+        ep = run_episode(sim, loop, n, counterfactual=False, keep_rows=True, truth_every=every, truth_gamma=gamma,
+                         truth_horizon=horizon)
+    wall = time.perf_counter() - t0
+    k = np.array([t["k"] for t in ep.truth], dtype=np.int64)
+    G = np.array([t["G"] for t in ep.truth])
+    scale = float(np.std(G))
+    out = {"seed": seed, "packets": n, "period_s": period, "gamma": gamma, "horizon": horizon, "every": every,
+           "samples": int(k.size), "scale": scale, "mean_return": float(G.mean()), "episode_wall_s": wall,
+           "collisions": int(len(onsets(ep.bump))), "settings": {}}
+    Yloop = ep.record["Y"]
+    for label, gvf in (("frozen adviser (nominal, as configured)", f"adv0_{name}"),
+                       ("frozen arm's real GVF (as configured)", name)):
+        out["settings"][label] = prediction_error(k, Yloop[k, ep.names.index(gvf)], G, period, scale)
+    zeros = np.zeros(n, dtype=np.int8)
+    for beta, lam in settings:
+        c2 = compose_config(["experiment=reflex_control", "adviser=none", "reflex=none", f"seed={seed}",
+                             f"paths.root={root}", f"learner.beta={beta}", f"learner.lam={lam}", *overrides])
+        in2 = transfer_inputs(c2)
+        topo2, hordes2, _ = control_topology(in2, [])
+        replay = ControlLoop(topo2, hordes2, in2.questions, in2.features)
+        t1 = time.perf_counter()
+        try:
+            Y = replay.replay(ep.rows, zeros, zeros.astype(bool))
+            err = prediction_error(k, Y[k, topo2.names.index(name)], G, period, scale)
+        except FloatingPointError as e:  # diverged: reported as such, never dropped
+            err = {"nrmse": float("inf"), "bias": float("nan"), "n": int(k.size), "diverged": str(e), "minutes": {}}
+        err["learn_wall_s"] = time.perf_counter() - t1
+        out["settings"][_setting_label(beta, lam)] = err
+    return out
+
+
+def offpolicy_error_report(results: list[dict], command: str, out: Path) -> Path:
+    """The study's results file (``out``.md, .json, .csv and the figure ``out``_nrmse_per_minute.png): per learner
+    setting the NRMSE against the true return over the episode, from minute 2 on, per minute, and the bias, mean over
+    seeds with 95 % t-intervals."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    labels = list(dict.fromkeys(lab for r in results for lab in r["settings"]))
+    minutes = sorted({int(m) for r in results for s in r["settings"].values() for m in s.get("minutes", {})})
+    rows, curves = [], {}
+    for lab in labels:
+        per = [r["settings"][lab] for r in results if lab in r["settings"]]
+        row = {"setting": lab, "seeds": len(per), "diverged": sum("diverged" in p for p in per)}
+        for key in ("nrmse", "nrmse_from_minute_2", "bias"):
+            m, lo, hi = mean_ci([p.get(key, np.nan) for p in per])
+            row.update({key: m, f"{key}_low": lo, f"{key}_high": hi})
+        cur = {"minute": minutes, "n": len(per), "mean": [], "low": [], "high": []}
+        for mi in minutes:
+            m, lo, hi = mean_ci([p["minutes"].get(mi, p["minutes"].get(str(mi), {})).get("nrmse", np.nan)
+                                 for p in per])
+            cur["mean"].append(m), cur["low"].append(lo), cur["high"].append(hi)
+            row[f"nrmse_min_{mi}"] = m
+        curves[lab] = cur
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    table.to_csv(out.with_suffix(".csv"), index=False)
+    out.with_suffix(".json").write_text(json.dumps({"command": command, "results": results}, indent=1,
+                                                   default=lambda x: None))
+    fig = plot_prediction_error(out.with_name(out.name + "_nrmse_per_minute.png"), curves,
+                                "bump_fwd_33 against its true return (drive forward from here)")
+
+    def f(v, d=3):
+        return "–" if v is None or not np.isfinite(v) else f"{v:.{d}f}"
+
+    r0 = results[0]
+    lines = [f"# The off-policy prediction against its true value", "",
+             f"*{_dt.date.today():%Y-%m-%d}, commit `{git_commit()[:7]}`; {machine_kind()}.*", "", "```bash",
+             command, "```", "",
+             f"Seeds {', '.join(str(r['seed']) for r in results)}: one {r0['packets'] * r0['period_s'] / 60:.0f}-minute "
+             f"wander episode each of the virtual Create 2 in the `reality` domain (`box_room`, no reflex: the same "
+             f"data for every setting). Every {r0['every'] * r0['period_s']:g} s ({r0['samples']} states per episode) "
+             f"the simulator is saved, driven forward for {r0['horizon']} packets (gamma^H = "
+             f"{r0['gamma'] ** r0['horizon']:.1e}) and restored: the return G of bump onsets discounted by gamma = "
+             f"{r0['gamma']:.4f} is the true value of `bump_fwd_33` at that state. NRMSE = RMSE(prediction - G) / "
+             f"std(G) (std over the episode's sampled states, one scale per seed); bias = mean(prediction - G). "
+             f"Mean over seeds, 95 % t-interval. The learners learn from scratch (`adviser=none`, alpha = 0.1, "
+             f"tile-coded features of `conf/experiment/reflex_control.yaml`) on the episode's packets with rho = pi/mu "
+             f"of the logged actions; beta = 0 is off-policy TD(lambda) with importance sampling (GTD(lambda)'s w "
+             f"stays 0).", "",
+             "| setting | seeds | NRMSE, episode | NRMSE, minutes 2-10 | bias | " +
+             " | ".join(f"min {m}" for m in minutes) + " |",
+             "|---|---|---|---|---|" + "---|" * len(minutes)]
+    for r in rows:
+        lines.append(f"| {r['setting']} | {r['seeds']}{' (' + str(r['diverged']) + ' diverged)' if r['diverged'] else ''}"
+                     f" | {f(r['nrmse'])} [{f(r['nrmse_low'])}, {f(r['nrmse_high'])}] "
+                     f"| {f(r['nrmse_from_minute_2'])} [{f(r['nrmse_from_minute_2_low'])}, "
+                     f"{f(r['nrmse_from_minute_2_high'])}] | {f(r['bias'])} [{f(r['bias_low'])}, {f(r['bias_high'])}] | "
+                     + " | ".join(f(r.get(f"nrmse_min_{m}"), 2) for m in minutes) + " |")
+    lines += ["", f"Per seed: std(G) {', '.join(f(r['scale']) for r in results)}; mean G "
+                  f"{', '.join(f(r['mean_return']) for r in results)}; collisions "
+                  f"{', '.join(str(r['collisions']) for r in results)}.", "",
+              f"![NRMSE per minute]({fig.name})", ""]
+    md = out.with_suffix(".md")
+    md.write_text("\n".join(lines))
+    return md
+
+
+def machine_kind() -> str:
+    """``2-core x86_64, no GPU`` (the figures' machine kind)."""
+    gpu = "a GPU" if Path("/dev/nvidia0").exists() else "no GPU"
+    return f"{os.cpu_count()}-core {platform.machine()}, {gpu}"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m transfer.experiments.reflex_control",
+                                 description="Studies of experiment=reflex_control")
+    sub = ap.add_subparsers(dest="study", required=True)
+    s = sub.add_parser("offpolicy-error", help="the off-policy prediction's NRMSE against its true return")
+    s.add_argument("--seeds", type=int, nargs="+", required=True)
+    s.add_argument("--beta", type=float, nargs="+", default=[0.0, 0.001, 0.01, 0.05])
+    s.add_argument("--lam", type=float, nargs="+", default=[0.0, 0.5, 0.9])
+    s.add_argument("--every-s", type=float, default=3.0)
+    s.add_argument("--horizon", type=int, default=200, help="packets of each forward rollout")
+    s.add_argument("--root", default="runs/h26", help="paths.root: MLflow store and adviser cache")
+    s.add_argument("--work", type=Path, default=Path("runs/h26-offpolicy"), help="per-seed results (resumable)")
+    s.add_argument("--out", type=Path, default=None, help="the results file (without suffix); default: WORK/report")
+    s.add_argument("--aggregate-only", action="store_true", help="only write the report from WORK's seeds")
+    s.add_argument("overrides", nargs="*", help="config overrides (key=value) for every episode")
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="[%(asctime)s] %(message)s", datefmt="%H:%M:%S")
+    logging.getLogger("mlflow").setLevel(logging.WARNING)
+    a.work.mkdir(parents=True, exist_ok=True)
+    settings = [(b, lam) for lam in a.lam for b in a.beta]
+    if not a.aggregate_only:
+        for seed in a.seeds:
+            path = a.work / f"seed_{seed}.json"
+            if path.exists():
+                log.info("offpolicy-error: seed %d done before (%s)", seed, path)
+                continue
+            res = offpolicy_error_seed(seed, settings, a.root, a.every_s, a.horizon, a.overrides)
+            path.write_text(json.dumps(res, indent=1, default=lambda x: None))
+            log.info("offpolicy-error: seed %d: %s", seed, ", ".join(
+                f"{k}: {v['nrmse']:.3f}" for k, v in res["settings"].items()))
+    results = [json.loads((a.work / f"seed_{s}.json").read_text()) for s in a.seeds
+               if (a.work / f"seed_{s}.json").exists()]
+    command = "python -m transfer.experiments.reflex_control " + " ".join(sys.argv[1:] if argv is None else argv)
+    md = offpolicy_error_report(results, command, a.out or a.work / "report")
+    print(md.read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -11,6 +11,7 @@ import logging
 import sys
 
 import hydra
+import mlflow  # noqa: F401  (MLflow sets up its loggers when imported: quieted in main)
 from omegaconf import DictConfig
 
 from irobot.paths import conf_dir
@@ -31,14 +32,30 @@ def message(end) -> str:
             f"{s['slow_steps']} over the stream period)"
             + (f"; the stop was written {s['hazard_to_stop_ms']:.1f} ms after the hazard frame was read"
                if s.get("hazard_to_stop_ms") is not None else "")
+            + _closed_loop(s.get("control"))
             + f"; last commands sent: {', '.join(s['last_commands'])}"
             + (f" (problems: {'; '.join(s['problems'])})" if s["problems"] else "")
             + f". Capture {s['capture']} (+ .times.csv), predictions {s['predictions']}; MLflow run "
             f"{s.get('mlflow_run_id')} {end.status}.")
 
 
+def _closed_loop(c) -> str:
+    """What a closed loop did: the reflex's firings, the bumps and their rate, decisions not sent."""
+    if not c:
+        return ""
+    rate = f"{c['bumps_per_min']:.1f}" if c.get("bumps_per_min") is not None else "–"
+    reflex = (f"reflex {c['reflex']}: {c['firings']} firing{'s' * (c['firings'] != 1)} "
+              f"({c['firings_in_contact']} with a bumper closed)" if c.get("reflex", "none") != "none" else "no reflex")
+    return (f"; {reflex}, {c['bumps']} bump{'s' * (c['bumps'] != 1)} ({rate} per minute)"
+            + (f", {c['decisions_late']} decision(s) sent after the next frame (logged as not sent)"
+               if c.get("decisions_late") else ""))
+
+
 @hydra.main(config_path=str(conf_dir()), config_name="live", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    # MLflow's INFO lines ("Creating initial MLflow database tables", "Inferring model signature") are not the live
+    # console's: its logger has a stream handler of its own (set at import, not propagated); warnings still show
+    logging.getLogger("mlflow").setLevel(logging.WARNING)
 
     try:
         end = run_session(cfg)

@@ -6,6 +6,7 @@ like the main app's, and ``experiment=``, ``adviser=``, ``tracking=`` ... compos
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -13,10 +14,12 @@ from typing import Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
 
+from irobot.logs.oi import STREAM_PERIOD_S
 from irobot.paths import conf_dir
 from sim.config import BEHAVIOUR_CONFIGS
 from transfer.config import Config
 from transfer.live.reader import HAZARDS
+from transfer.sim2real.questions import rho_column
 
 __all__ = ["LiveConfig", "LiveSettings", "BAUD", "DRIVABLE", "CLOSED_LOOP", "live_settings", "register"]
 
@@ -38,6 +41,10 @@ class LiveConfig(Config):
     drain_s: float = 0.3  # after the stop, keep reading (and learning) until the port is quiet this long
     progress_every_s: float = 1.0  # the progress line
     mlflow_every_s: float = 2.0  # metrics are sent to MLflow in batches, this often
+    # when it drives, the learner may fall behind the stream by at most this much (frames read, not yet learned, x
+    # 15 ms): beyond it the robot is stopped and the session ends (exit 2), since its predictions -- and a closed
+    # loop's commands -- are that late.  A robot standing still is not stopped for it (learning catches up)
+    max_backlog_s: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -63,6 +70,12 @@ class LiveSettings:
     drain_s: float
     progress_every_s: float
     mlflow_every_s: float
+    max_backlog_s: float  # the learner's largest lag behind the stream, in seconds of stream
+
+    @property
+    def max_backlog_frames(self) -> int:
+        """:attr:`max_backlog_s` in frames of the 15 ms stream (at least 1)."""
+        return max(1, int(math.ceil(self.max_backlog_s / STREAM_PERIOD_S - 1e-9)))
 
     @property
     def drives(self) -> bool:
@@ -99,6 +112,22 @@ def _behaviour_config(cfg):
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(BEHAVIOUR_CONFIGS[cfg.behaviour]), node))
 
 
+def _check_off_policy(cfg) -> None:
+    """An off-policy question learns from the ``action`` and ``mu`` of each transition, which only a closed-loop
+    behaviour logs (it decides them from the frames): refused otherwise, before anything is sent to the robot."""
+    if cfg.behaviour in CLOSED_LOOP:
+        return
+    questions = OmegaConf.to_object(cfg.transfer.questions) if OmegaConf.is_config(cfg.transfer.questions) else \
+        cfg.transfer.questions
+    for i, q in enumerate(questions):
+        if rho_column(q) is not None:
+            how = f"behaviour={cfg.behaviour} (a fixed schedule)" if cfg.behaviour else "no behaviour (standing still)"
+            raise ValueError(f"transfer.questions[{i}].policy: question '{q.name}' is about the target policy "
+                             f"'{q.policy}' (off-policy): it learns from the action and mu of every transition, "
+                             f"which only a closed-loop behaviour logs; {how} logs none (use behaviour="
+                             f"{CLOSED_LOOP[0]}, or an on-policy question: policy=behaviour)")
+
+
 def live_settings(cfg) -> LiveSettings:
     """The settings of a composed ``conf/live.yaml`` config; a ``ValueError`` names the key that is wrong."""
     if not cfg.port:
@@ -106,16 +135,25 @@ def live_settings(cfg) -> LiveSettings:
                          "`python -m sim.serve`)")
     robot = _robot_name(cfg)
     chosen = OmegaConf.select(cfg, "control.live_stop_on")
+    backlog = cfg.max_backlog_s
+    if isinstance(backlog, bool) or not isinstance(backlog, (int, float)) or not math.isfinite(backlog) \
+            or backlog <= 0:
+        raise ValueError(f"max_backlog_s: expected a positive number of seconds (the learner's largest lag behind "
+                         f"the stream before the robot is stopped), got {backlog!r}")
+    behaviour_config = _behaviour_config(cfg)
+    _check_off_policy(cfg)
     return LiveSettings(
         port=str(cfg.port), robot=robot, baud=int(cfg.baud or BAUD[robot]),
         duration_s=None if cfg.duration_s is None else float(cfg.duration_s), out=Path(cfg.out),
-        behaviour=str(cfg.behaviour) if cfg.behaviour else None, behaviour_config=_behaviour_config(cfg),
+        behaviour=str(cfg.behaviour) if cfg.behaviour else None, behaviour_config=behaviour_config,
         max_speed=float(OmegaConf.select(cfg, "sim.robot.wheels.max_speed", default=500.0)),
-        reflex=str(cfg.reflex.name), stop_on=HAZARDS if chosen is None else tuple(chosen), seed=int(cfg.seed),
+        reflex=str(cfg.reflex.name),
+        # a robot that is never driven has nothing to stop (and streams no safety packets)
+        stop_on=(HAZARDS if chosen is None else tuple(chosen)) if cfg.behaviour else (), seed=int(cfg.seed),
         experiment=str(cfg.experiment.name), setting=str(cfg.transfer.setting), arm=str(cfg.adviser.arm),
         headline=tuple(cfg.experiment.headline), stream_timeout_s=float(cfg.stream_timeout_s),
         drain_s=float(cfg.drain_s), progress_every_s=float(cfg.progress_every_s),
-        mlflow_every_s=float(cfg.mlflow_every_s))
+        mlflow_every_s=float(cfg.mlflow_every_s), max_backlog_s=float(backlog))
 
 
 def register() -> None:

@@ -53,7 +53,7 @@ def ending(session, sig: SessionSignals) -> tuple[SessionEnd, BaseException | No
         end, error = SessionEnd(f"error: {type(e).__name__}: {e}", 1, "FAILED"), e
     elif r.error is not None:
         end, error = SessionEnd(r.reason, 1, "FAILED"), r.error
-    elif r.cause == "safety":
+    elif r.cause in ("safety", "backlog"):  # the session stopped the robot to keep it safe
         end, error = SessionEnd(r.reason, 2, "FINISHED"), None
     elif session.stop_signal == "SIGTERM":
         end, error = SessionEnd(r.reason, 143, "KILLED"), SystemExit(143)
@@ -116,7 +116,8 @@ def finish(cfg, session, link: RobotLink, out: Path) -> None:
     session.summary = {"reason": r.reason, "frames": session.parser.counts["frames"], "steps": session.learner.steps,
                        "bytes": session.capture.bytes, **session.parser.counts,
                        "slow_steps": session.learner.slow_steps, "max_step_ms": session.learner.max_step_s * 1e3,
-                       "max_backlog_frames": session.max_backlog,
+                       "max_backlog_frames": max(session.max_backlog, r.max_backlog_seen),
+                       "max_backlog_bound_frames": r.max_backlog_frames,
                        "capture": str(out), "sidecar": str(session.capture.sidecar), "predictions": str(preds),
                        "problems": problems, "last_commands": link.last_commands,
                        "duration_s": ended - session.t_stream,  # the stream: from Stream to the end of the drain
@@ -132,8 +133,9 @@ def finish(cfg, session, link: RobotLink, out: Path) -> None:
                        "hazard_to_stop_flushed_ms": ms_after_hazard(link.stop_flushed_at),
                        "stop_on": list(r.stop_on)}
     if closed:  # the closed loop: the decisions, the reflex's firings, frame-to-command latency
-        session.summary["control"] = {"decisions": str(saved[-1]) if saved and saved[-1].name.endswith(
-            ".decisions.csv") else None, **session.learner.stats()}
+        session.summary["control"] = {"reflex": str(OmegaConf.select(cfg, "reflex.name", default="none")),
+                                      "decisions": str(saved[-1]) if saved and saved[-1].name.endswith(
+                                          ".decisions.csv") else None, **session.learner.stats()}
     run = session.run
     try:
         session.sender.close()
@@ -143,7 +145,7 @@ def finish(cfg, session, link: RobotLink, out: Path) -> None:
         if session.summary["hazard_to_stop_ms"] is not None:
             final["live/hazard_to_stop_ms"] = session.summary["hazard_to_stop_ms"]
         for k, v in session.summary.get("control", {}).items():
-            if isinstance(v, (int, float)) and v is not None:
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
                 final[f"control/{k}"] = float(v)
         run.log_metrics(final)
         for p in (out, session.capture.sidecar, *saved):

@@ -71,14 +71,15 @@ class RobotLink:
         time.sleep(settle_s)
         self.send(oc.stream(packet_ids))
 
-    def drive_direct(self, left: float, right: float) -> bool:
-        """Send Drive Direct (right wheel first on the wire); False (nothing sent) once the link has stopped."""
+    def drive_direct(self, left: float, right: float) -> float | None:
+        """Send Drive Direct (right wheel first on the wire); returns when it was written (``time.monotonic()``), or
+        None (nothing sent) once the link has stopped."""
         with self._lock:
             if self.stopped:
-                return False
-            self.send(oc.drive_direct(right, left))
+                return None
+            written = self.send(oc.drive_direct(right, left))
             self.driving = (left, right) != (0, 0)
-            return True
+            return written
 
     def safe_stop(self) -> list[str]:
         """Wheels to 0, then close the OI (Create 2: Stop 173) or back to Passive (Create 1: Pause Stream, Start).

@@ -31,11 +31,19 @@ import pandas as pd
 from irobot.logs.derive import unwrap_counter, wrap_counter
 from irobot.logs.oi import HEADER, PACKETS, ScanResult, decode_frames, scan_frames
 
-__all__ = ["StreamParser", "Chunk"]
+__all__ = ["StreamParser", "Chunk", "packet_of"]
 
 _ENCODERS = ("left_encoder_counts", "right_encoder_counts")
 #: column -> (packet id, bit): the bit of a bit packet (7, 45), or None for a packet of its own (e.g. cliffs 9-12)
 _COLUMN_PACKET = {c: (pid, bit if p.is_bits else None) for pid, p in PACKETS.items() for bit, c in enumerate(p.columns)}
+
+
+def packet_of(column: str) -> int:
+    """The Open Interface packet that carries a column of the log schema (``bump_left``: 7, ``cliff_left``: 9)."""
+    try:
+        return _COLUMN_PACKET[column][0]
+    except KeyError:
+        raise KeyError(f"{column!r} is not a column of an Open Interface packet") from None
 
 
 @dataclass
@@ -132,6 +140,22 @@ class StreamParser:
             if wide.any():  # two-byte packets: big-endian
                 value[:, wide] = (value[:, wide] << 8) | buf[at[:, wide] + 1]
             out[rows[:, None], j[None, :]] = np.where(bits >= 0, (value >> np.maximum(bits, 0)) & 1, value != 0)
+        return out
+
+    def missing(self, chunk: Chunk, columns: tuple[str, ...]) -> list[tuple[int, list[int], list[str]]]:
+        """The layouts of the chunk's frames that lack a packet carrying one of ``columns``: ``(first frame of the
+        chunk with that layout, the layout's packet ids, the columns it cannot give)``; empty when every frame carries
+        them all (what :meth:`flags` needs to read every one of them: it reads False where a packet is absent)."""
+        scan = chunk.scan
+        out = []
+        for k, layout in enumerate(scan.layouts):
+            rows = np.flatnonzero(scan.layout_index == k)
+            if rows.size == 0:
+                continue
+            j = self._flag_plan(layout, tuple(columns))[0]
+            if j.size < len(columns):
+                lacking = [c for i, c in enumerate(columns) if i not in set(j.tolist())]
+                out.append((int(rows[0]), [pid for pid, _ in layout.leaves], lacking))
         return out
 
     def _flag_plan(self, layout, columns: tuple[str, ...]):

@@ -4,20 +4,26 @@
 
 1. appends the bytes to the capture (``.oi`` + ``.times.csv``, flushed: a crash keeps them),
 2. parses them (:meth:`.parser.StreamParser.feed`, scan only: exactly the frames the offline reader finds),
-3. checks the hazard bits of every frame just parsed (:meth:`.parser.StreamParser.flags`, from the frames' bytes) --
-   bumps, wheel drops, cliffs while driving (``stop_on``: which of them; default all, and a closed loop whose
-   behaviour and reflex handle bumps leaves them out) -- and on the first one sends the safe stop itself
-   (:meth:`.link.RobotLink.safe_stop`: Drive Direct 0 0, then Stop),
+3. checks every frame just parsed, from the first one and whatever was last commanded (before the first drive
+   command, after a Drive Direct 0 0 as while driving): that its layout carries the packets of the stop conditions
+   (else :class:`StreamRefused`: a frame without them could not be checked), and its hazard bits
+   (:meth:`.parser.StreamParser.flags`, from the frames' bytes) -- bumps, wheel drops, cliffs (``stop_on``: which of
+   them; default all, and a closed loop whose behaviour and reflex handle bumps leaves them out) -- and on the first
+   hazard sends the safe stop itself (:meth:`.link.RobotLink.safe_stop`: Drive Direct 0 0, then Stop),
 4. hands the frames to the learner through a queue (the parser's chunks, decoded to table rows by the learner's
-   thread; never dropped), and
+   thread; never dropped), then checks the learner's backlog (frames read but not yet learned, ``learned()``):
+   beyond ``max_backlog_frames`` it stops the robot (the learner's predictions, and a closed loop's commands, are
+   that far behind the robot), and
 5. sends the behaviour's wheel command for the frame count, if it changed (an open-loop schedule; a closed loop's
    commands depend on the learner's predictions and are sent from the learner's thread, ``transfer.live.control``).
 
 So the time from a hazard frame's arrival to the stop is one read's work (capture, scan, check: well under a
-millisecond of interpreter time), whatever the learner's backlog.  It ends the stream itself when ``duration_s`` is reached, at a hazard, when the robot goes silent
-(:class:`StreamSilent`) or the port fails (:class:`.link.LinkError`), or when :attr:`StreamReader.stop_request` is
-set (a signal, a learning error).  Whatever ends it, it stops the robot first, then reads the port until it is quiet
-(``drain_s``: the frames already on their way go to the capture and the learner), then puts ``None`` on the queue.
+millisecond of interpreter time), whatever the learner's backlog.  It ends the stream itself when ``duration_s`` is
+reached, at a hazard, at a backlog beyond the bound, when the robot goes silent (:class:`StreamSilent`), sends frames
+without the stop conditions' packets (:class:`StreamRefused`) or the port fails (:class:`.link.LinkError`), or when
+:attr:`StreamReader.stop_request` is set (a signal, a learning error).  Whatever ends it, it stops the robot first,
+then reads the port until it is quiet (``drain_s``: the frames already on their way go to the capture and the
+learner), then puts ``None`` on the queue.
 """
 from __future__ import annotations
 
@@ -28,11 +34,12 @@ import time
 
 import numpy as np
 
+from irobot.oi import commands as oc
 from transfer.live.capture import CaptureWriter
 from transfer.live.link import LinkError, RobotLink
-from transfer.live.parser import Chunk, StreamParser
+from transfer.live.parser import Chunk, StreamParser, packet_of
 
-__all__ = ["StreamReader", "StreamSilent", "HAZARDS"]
+__all__ = ["StreamReader", "StreamSilent", "StreamRefused", "HAZARDS", "hazard_packets"]
 
 log = logging.getLogger(__name__)
 
@@ -45,18 +52,27 @@ class StreamSilent(LinkError):
     """No byte from the robot for longer than the stream timeout."""
 
 
+class StreamRefused(LinkError):
+    """The robot sends frames whose layout lacks a packet that carries a stop condition: they cannot be checked."""
+
+
+def hazard_packets(stop_on) -> list[int]:
+    """The packets that carry the hazards of ``stop_on`` (7: bumps, wheel drops; 9-12: cliffs), in id order."""
+    return sorted({packet_of(h) for h in stop_on})
+
+
 class StreamReader(threading.Thread):
     """Reads the port from Start to the end of the drain; see the module docstring.
 
-    After it has finished (``join``): :attr:`cause` is why the stream ended (``duration``, ``safety``, ``request``,
-    ``error``), :attr:`reason` says it in words, :attr:`error` is the exception that ended it (the port, silence, a
+    After it has finished (``join``): :attr:`cause` is why the stream ended (``duration``, ``safety``, ``backlog``,
+    ``request``, ``error``), :attr:`reason` says it in words, :attr:`error` is the exception that ended it (the port, silence, a
     bug) or None, :attr:`problems` what failed while stopping, :attr:`hazard` the safety stop's frame, bits and the
     time its read returned.  All times are ``time.monotonic()`` values."""
 
     def __init__(self, link: RobotLink, capture: CaptureWriter, parser: StreamParser, frames: queue.Queue,
                  packet_ids: list[int], t0: float, schedule: np.ndarray | None = None,
                  duration_s: float | None = None, stream_timeout_s: float = 1.0, drain_s: float = 0.3,
-                 stop_on: tuple[str, ...] = HAZARDS):
+                 stop_on: tuple[str, ...] = HAZARDS, learned=None, max_backlog_frames: int | None = None):
         super().__init__(name="live-reader", daemon=True)
         self.link, self.capture, self.parser, self.frames_out = link, capture, parser, frames
         self.packet_ids = list(packet_ids)
@@ -65,7 +81,17 @@ class StreamReader(threading.Thread):
         unknown = [h for h in stop_on if h not in HAZARDS]
         if unknown:
             raise ValueError(f"control.live_stop_on: unknown hazard(s) {unknown} (known: {list(HAZARDS)})")
-        self.stop_on = tuple(stop_on)  # the hazards that stop a driving robot (default: all of HAZARDS)
+        self.stop_on = tuple(stop_on)  # the hazards that stop the robot (default: all of HAZARDS)
+        lacking = [p for p in hazard_packets(self.stop_on) if p not in self.packet_ids]
+        if lacking:  # before anything is sent: the stream asked for could not be checked
+            raise ValueError(f"control.live_stop_on: the stop conditions {list(self.stop_on)} are carried by packets "
+                             f"{lacking}, which the stream {self.packet_ids} does not include")
+        if max_backlog_frames is not None and (learned is None or int(max_backlog_frames) < 1):
+            raise ValueError(f"max_backlog_s: a bound of {max_backlog_frames!r} frames needs a learner to count "
+                             f"(learned) and at least one frame")
+        self.learned = learned  # () -> frames learned so far (the learner's steps; read from this thread)
+        self.max_backlog_frames = None if max_backlog_frames is None else int(max_backlog_frames)
+        self.max_backlog_seen = 0  # the largest backlog this thread saw (frames read, not yet learned)
         self.duration_s = duration_s
         self.stream_timeout_s = float(stream_timeout_s)
         self.drain_s = float(drain_s)
@@ -145,27 +171,60 @@ class StreamReader(threading.Thread):
         first = self.frames
         self.frames += chunk.n_frames
         chunk.read_at = now  # when the read holding these frames returned (a closed loop's latency starts here)
-        stopped = live and self.link.driving and self._check(chunk, first, now)
-        self.frames_out.put(chunk)
+        try:  # every frame, whatever was last commanded, before the learner (a closed loop's commands) sees it
+            stopped = live and self._check(chunk, first, now)
+        finally:  # a refused frame too: every frame counted is queued (the learner decodes consecutive chunks)
+            self.frames_out.put(chunk)
+        if live and not stopped:
+            stopped = self._check_backlog(first + chunk.n_frames)
         if live and not stopped and self.schedule is not None:
             k = min(self.frames, len(self.schedule) - 1)
             cmd = tuple(float(v) for v in self.schedule[k])
-            if cmd != self.command and self.link.drive_direct(*cmd):
+            if cmd != self.command and self.link.drive_direct(*cmd) is not None:
                 self.command = cmd
         return stopped
 
     def _check(self, chunk: Chunk, first: int, read_at: float) -> bool:
-        """The hazard bits of every frame of the read; at the first one, the safe stop, sent from here."""
+        """Every frame of the read: its layout carries the stop conditions' packets (else :class:`StreamRefused`),
+        and its hazard bits; at the first hazard, the safe stop, sent from here."""
         if not self.stop_on:
             return False
+        lacking = self.parser.missing(chunk, self.stop_on)
+        if lacking:
+            row, ids, cols = lacking[0]
+            self.hazard = {"frame": first + row, "bits": [], "read_at": read_at}
+            raise StreamRefused(f"port {self.link.port}: frame {first + row} carries packets {ids}, without "
+                                f"{hazard_packets(cols)} for the stop conditions {cols} (control.live_stop_on): its "
+                                f"hazards cannot be checked, so the robot is not driven (asked for the stream "
+                                f"{self.packet_ids}; another client or a firmware that lacks them?)")
         bits = self.parser.flags(chunk, self.stop_on)
         if not bits.any():
             return False
         row = int(np.flatnonzero(bits.any(axis=1))[0])
         hit = [c for c, b in zip(self.stop_on, bits[row]) if b]
-        self._decide("safety", f"safety stop: {', '.join(hit)} while driving (frame {first + row})")
+        self._decide("safety", f"safety stop: {', '.join(hit)} {self._motion()} (frame {first + row})")
         self._stop_robot()
         self.hazard = {"frame": first + row, "bits": hit, "read_at": read_at}
+        return True
+
+    def _motion(self) -> str:
+        if self.link.driving:
+            return "while driving"
+        drives = [c for _, c in list(self.link.sent) if c and c[0] == oc.OP.DRIVE_DIRECT]
+        return "while standing still (after Drive Direct 0 0)" if drives else "before any drive command"
+
+    def _check_backlog(self, read: int) -> bool:
+        """Frames read but not yet learned; beyond the bound, the safe stop (the learner is that far behind)."""
+        if self.max_backlog_frames is None:
+            return False
+        backlog = read - int(self.learned())
+        self.max_backlog_seen = max(self.max_backlog_seen, backlog)
+        if backlog <= self.max_backlog_frames:
+            return False
+        self._decide("backlog", f"safety stop: the learner fell {backlog} frames behind the stream (more than "
+                                f"max_backlog_s: {self.max_backlog_frames} frames), so its predictions and commands "
+                                f"were that late")
+        self._stop_robot()
         return True
 
     def _stop_robot(self) -> None:

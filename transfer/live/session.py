@@ -25,7 +25,9 @@ why                                        exit code   MLflow     how it is dete
 =========================================  ==========  =========  ===========================================
 ``duration_s`` reached                     0           FINISHED   the clock
 Ctrl-C (SIGINT)                            0           FINISHED   the user's way to end a session
-bump, cliff or wheel drop while driving    2           FINISHED   bits of packets 7, 9-12 in a frame
+bump, cliff or wheel drop                  2           FINISHED   bits of packets 7, 9-12 in any frame
+learner behind by more than max_backlog_s  2           FINISHED   frames read - frames learned, per read
+frames without the stop conditions' pkts   1           FAILED     the layout of any frame
 stream silent for ``stream_timeout_s``     1           FAILED     no byte from the port for that long
 port disappeared / failed                  1           FAILED     the read or write raises
 an error (in learning, ...)                1           FAILED     an exception
@@ -69,7 +71,7 @@ from transfer.live.ending import SessionEnd, ending, finish, join_reader, predic
 from transfer.live.learner import LiveLearner
 from transfer.live.link import LinkError, RobotLink
 from transfer.live.parser import StreamParser
-from transfer.live.reader import StreamReader
+from transfer.live.reader import StreamReader, hazard_packets
 from transfer.live.signals import SessionSignals
 from transfer.live.telemetry import MetricsSender
 from transfer.sim2real import arm_topology, obtain_advisers
@@ -130,7 +132,7 @@ def _closed_loop(cfg, topo, hordes, beh, link, out: Path):
     loop = ControlLoop(topo, hordes, cfg.transfer.questions if not OmegaConf.is_config(cfg.transfer.questions) else
                        OmegaConf.to_object(cfg.transfer.questions), OmegaConf.to_object(cfg.transfer.features), beh,
                        reflex, rdef.watched() if rdef.enabled else ())
-    return ControlLearner(loop, link.drive_direct, STREAM_PERIOD_S, decisions_path(out))
+    return ControlLearner(loop, link, STREAM_PERIOD_S, decisions_path(out))
 
 
 def learning_setup(cfg, tracker):
@@ -318,6 +320,10 @@ def run_session(cfg) -> SessionEnd:
     schedule = _schedule(s, beh)
     closed = beh is not None and beh.needs_feedback
     ids = stream_packets(cfg, drive=beh is not None)
+    lacking = [p for p in hazard_packets(s.stop_on) if p not in ids]
+    if lacking:  # before anything is sent to the robot
+        raise ValueError(f"control.live_stop_on: the stop conditions {list(s.stop_on)} are carried by packets "
+                         f"{lacking}, which the stream {ids} does not include")
     end = SessionEnd("", 1, "FAILED")
     link = session = tracker = None
     with SessionSignals() as sig:
@@ -379,7 +385,8 @@ def _run(cfg, s: LiveSettings, session: SessionLoop, link: RobotLink, ids, sig: 
     """The stream, the stop, the drain, the catch-up, the saving; then the end (raised again for MLflow's status)."""
     reader = session.reader = StreamReader(
         link, session.capture, session.parser, session.queue, ids, session.t0, session.schedule,
-        s.duration_s, s.stream_timeout_s, s.drain_s, s.stop_on)
+        s.duration_s, s.stream_timeout_s, s.drain_s, s.stop_on, learned=lambda: session.learner.steps,
+        max_backlog_frames=s.max_backlog_frames if s.drives else None)  # a robot standing still may wait
     sig.stream(session.on_signal)  # from here on a signal is recorded and handled, never raised
     switch = sys.getswitchinterval()
     sys.setswitchinterval(min(switch, _SWITCH_S))  # the reader gets the interpreter within ~1 ms of its data

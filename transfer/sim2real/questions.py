@@ -221,7 +221,16 @@ class QuestionRow:
                 q = next(iter(self.rhos.values()))[0]
                 raise PolicyError(f"question row: question '{q.name}' is about the target policy '{q.policy}' "
                                   f"(off-policy) but the packet has no action / mu (has {sorted(packet)})")
-            a, mu = int(packet["action"]), float(packet["mu"])
+            raw, mu = packet["action"], float(packet["mu"])
+            # an action code as the offline check (irobot.actions.check_actions) takes it: an integer, or a float
+            # with an integer value; 0.7 is refused, not truncated to 0
+            try:
+                a = int(raw)
+            except (TypeError, ValueError, OverflowError):
+                a = None
+            if a is None or isinstance(raw, (bool, np.bool_)) or a != raw:
+                raise PolicyError(f"question row: action {raw!r} is not an action code (an integer "
+                                  f"0..{len(next(iter(self.rhos.values()))[1]) - 1})")
             if not 0.0 < mu <= 1.0:
                 raise PolicyError(f"question row: mu must be the probability of the action taken, in (0, 1], got "
                                   f"{mu!r}")
