@@ -6,10 +6,14 @@ STAMP  := $(VENV)/.installed
 ifndef SWEEP
 SWEEP := make-run-$(shell date +%Y%m%d-%H%M%S)
 endif
+# make run: the arms, step sizes and logs of the headline; LOGS=a.csv,b.csv MAPPING=<conf/real name> for your own
+ARMS    ?= none,warm_start,bank,safe
+RUN_ALPHAS ?= 0.1,0.3,1.0
+LOGS    ?=
+MAPPING ?= clemson_lightbump
 SEEDS ?= 0,1,2
-ARMS  ?= none,frozen,warm_start
 
-.PHONY: install run test lint-imports docs check-install test-slow bench soak ui mlflow-server real-logs real-data \
+.PHONY: install run headline surrogate-logs create-transfer test lint-imports docs check-install test-slow bench soak ui mlflow-server real-logs real-data \
         sim-tuning-logs sensitivity clean
 MLFLOW_PORT ?= 5000
 # The real Roomba logs (python -m transfer.logs fetch); offline, MIRROR=DIR_OR_URL fetches from a copy instead.
@@ -31,10 +35,51 @@ $(STAMP): pyproject.toml | $(PY)
 
 install: $(STAMP)
 
-# The sim-to-real transfer experiment on the shipped logs: every arm x seed, then the paired comparison table, which
-# ends with how to open the dashboard on it and how to make the report again.
+# The headline (docs/getting-started.md): the five real Roomba logs (fetched once, checked against their sha256),
+# the arms x step sizes on each under the fair protocol (each arm at its step size chosen leave-one-log-out), then
+# the report's answer.  Offline and without a mirror: one line says so, and the same sweep runs on surrogate logs
+# made by sim.record.  LOGS=FILE,FILE MAPPING=NAME: the same on your own logs (conf/real/NAME.yaml reads them).
 run: install
-	$(PY) -m transfer.app -m experiment=create_transfer adviser=$(ARMS) seed=$(SEEDS) transfer.sweep=$(SWEEP) progress=false
+	@mkdir -p runs
+	@if [ -n "$(LOGS)" ]; then \
+	    $(MAKE) --no-print-directory headline RUN_LOGS="$(LOGS)" RUN_REAL=real=$(MAPPING) KIND= \
+	        TITLE="lightbump_transfer on your logs"; \
+	elif $(PY) -m transfer.logs fetch clemson-roomba --dest $(DATA) $(if $(MIRROR),--mirror $(MIRROR),) \
+	        > runs/fetch.log 2>&1; then \
+	    tail -n 1 runs/fetch.log; \
+	    $(MAKE) --no-print-directory headline RUN_LOGS="$$(ls $(DATA)/*.txt | paste -sd, -)" \
+	        RUN_REAL=real=clemson_lightbump KIND=real TITLE="lightbump_transfer on the 5 real Roomba logs"; \
+	else \
+	    echo "make run: the real Roomba logs cannot be fetched ($$(grep -m1 -o 'cannot download.*' runs/fetch.log \
+	        | cut -c1-60)...; MIRROR=DIR fetches from a copy): running on 3 surrogate logs made by sim.record"; \
+	    $(MAKE) --no-print-directory surrogate-logs && \
+	    $(MAKE) --no-print-directory headline RUN_LOGS="$(SURROGATE_LOGS)" RUN_REAL=real=shipped KIND=surrogate \
+	        TITLE="lightbump_transfer on 3 surrogate logs (simulated, domain=reality: NOT real robot data)"; \
+	fi
+
+# The sweep and the answer of make run (RUN_LOGS, RUN_REAL, KIND, TITLE set by it); the report draws the figures, so
+# the jobs do not (plot.enabled=false).
+headline:
+	$(PY) -m transfer.app -m experiment=lightbump_transfer adviser=$(ARMS) learner.alpha=$(RUN_ALPHAS) \
+	    $(RUN_REAL) real.path=$(RUN_LOGS) transfer.sweep=$(SWEEP) progress=false plot.enabled=false \
+	    hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS)
+	$(PY) -m transfer.report $(SWEEP) --answer $(if $(KIND),--kind $(KIND),) --title "$(TITLE)"
+
+# make run's offline fallback: a Create 2 spinning by a wall and in a corner, 46 s each as the real logs, in the
+# simulator's reality domain (its stand-in for the real robot; see docs/simulator.md).
+comma := ,
+SURROGATES := runs/sim/make-run
+SURROGATE_LOGS := $(SURROGATES)/create2_wall_seed101.parquet,$(SURROGATES)/create2_corner_seed102.parquet,$(SURROGATES)/create2_wall_seed103.parquet
+surrogate-logs: $(subst $(comma), ,$(SURROGATE_LOGS))
+$(SURROGATES)/create2_%.parquet: | install
+	$(PY) -m sim.record robot=create2 arena=$(word 1,$(subst _seed, ,$*)) behaviour=spin_constant domain=reality \
+	    duration_s=46 seed=$(word 2,$(subst _seed, ,$*)) out=$@ progress=false \
+	    "notes='SURROGATE recording made by the simulator (domain=reality) for make run, not by a real robot'"
+
+# The former make run: create_transfer (Create 1) on the shipped surrogate log, arms x seeds, then the report.
+create-transfer: install
+	$(PY) -m transfer.app -m experiment=create_transfer adviser=none,frozen,warm_start seed=$(SEEDS) \
+	    transfer.sweep=$(SWEEP) progress=false
 	$(PY) -m transfer.report $(SWEEP)
 
 # The MLflow dashboard of the embedded store (http://127.0.0.1:5000).
@@ -79,6 +124,7 @@ bench: install
 	$(PY) benchmarks/sim.py --json runs/bench_sim.json
 	$(PY) benchmarks/live.py --json runs/bench_live.json
 	$(PY) benchmarks/mixture.py --json runs/bench_mixture.json
+	$(PY) benchmarks/sweep.py --json runs/bench_sweep.json
 
 # Remake the surrogate logs shipped in real_logs/ (see real_logs/README.md).
 real-logs: install

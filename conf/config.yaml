@@ -8,6 +8,7 @@ defaults:
   - adviser: none
   - experiment: pulses_boosting
   - override hydra/help: app
+  - override hydra/sweeper: covering
   - _self_
 
 seed: 0

@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 import pandas as pd
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -103,13 +105,10 @@ def sweep_name(cfg) -> str:
     if explicit:
         return str(explicit)
     try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
         hc = HydraConfig.get()
         if hc.mode == RunMode.MULTIRUN:
             return Path(hc.sweep.dir).name
-    except (ValueError, ImportError):
+    except ValueError:  # no Hydra run (a test calling run(cfg) in-process)
         pass
     return "single"
 
@@ -154,11 +153,8 @@ def _job_overrides() -> tuple[list, bool]:
     """This job's overrides (Hydra's parsed ``Override``s) that name a difference, and whether they come from a
     sweep (then only the swept ones, with all their values, from the sweep's ``multirun.yaml``)."""
     try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
         hc = HydraConfig.get()
-    except (ValueError, ImportError):
+    except ValueError:  # no Hydra run (a test calling run(cfg) in-process)
         return [], False
     keep = lambda o: not any(o.key_or_group == k or o.key_or_group.startswith(k + ".") or  # noqa: E731
                              o.key_or_group.startswith(k + "/") for k in _NAMELESS)
@@ -234,10 +230,8 @@ def run_name(cfg, lead: str, selection_for: str = "") -> str:
 
 def _choice(group: str) -> str | None:
     try:
-        from hydra.core.hydra_config import HydraConfig
-
         return str(HydraConfig.get().runtime.choices.get(group))
-    except (ValueError, ImportError):
+    except ValueError:  # no Hydra run (a test calling run(cfg) in-process)
         return None
 
 
@@ -383,12 +377,21 @@ def log_results(run, metrics: Mapping[str, float], details: Mapping, files: Sequ
 _shown_header: list = []
 
 
-def gvf_table(label: str, metrics: Mapping[str, float], width: int = 118) -> tuple[str, str]:
+def gvf_table(label: str, metrics: Mapping[str, float], width: int = 118,
+              headline: Sequence[str] = ()) -> tuple[str, str]:
     """Every evaluated GVF's NRMSE (second half) as a row of a table, its header the GVF names: ``(header, row)``,
     the row ending with ``label`` (so that the values of a sweep's jobs line up under one header whatever their
-    names).  Where the names do not fit in ``width`` characters the header and the row wrap into blocks and each job
-    prints both."""
+    names).  Where the GVFs' names do not fit in ``width`` characters and there is a ``headline``
+    (``experiment.headline``): only those GVFs, then the mean over all of them (``mean of N``), so that a job is one
+    line.  Where the names do not fit in ``width`` characters the header and the row wrap into
+    blocks and each job prints both."""
     names = [k.split("/", 1)[1] for k in metrics if k.startswith("nrmse/")]
+    shown = [n for n in headline if n in names]
+    if shown and len(shown) < len(names) and sum(max(len(n), 5) + 1 for n in names) > width:
+        mean = f"mean of {len(names)}"
+        metrics = {**{f"nrmse/{n}": metrics[f"nrmse/{n}"] for n in shown},
+                   f"nrmse/{mean}": float(np.nanmean([metrics[f"nrmse/{n}"] for n in names]))}
+        names = shown + [mean]
     widths = [max(len(n), 5) + 1 for n in names]
     blocks, cur, used = [], [], 0
     for n, w in zip(names, widths):
@@ -412,12 +415,13 @@ def gvf_table(label: str, metrics: Mapping[str, float], width: int = 118) -> tup
 
 
 def log_outcome(cfg, run, metrics: Mapping[str, float], out_dir: Path, learned: Learned, name: str = "") -> None:
-    """The end of a job: on the console a row of every evaluated GVF's error under their names (:func:`gvf_table`;
-    the names once per sweep), ending with the job's number in a sweep and its run name, and for a single job where
+    """The end of a job: on the console a row of the headline GVFs' errors (``experiment.headline``, and the mean
+    over all; without a headline every evaluated GVF's) under their names (:func:`gvf_table`; the names once per
+    process), ending with the job's number in a sweep and its run name, and for a single job where
     its outputs are; in the job's log file all of it and the MLflow run."""
     num, multirun = _job_number()
     label = (f"#{num} " if multirun else "") + (name or cfg.experiment.name)
-    header, row = gvf_table(label, metrics)
+    header, row = gvf_table(label, metrics, headline=list(cfg.experiment.headline or ()))
     if header:
         log.info("%s", header, extra=None if _shown_header != [header] else FILE_ONLY)
         _shown_header[:] = [header]
@@ -432,14 +436,11 @@ def log_outcome(cfg, run, metrics: Mapping[str, float], out_dir: Path, learned: 
 
 def _job_number() -> tuple[int, bool]:
     try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
         hc = HydraConfig.get()
         if hc.mode != RunMode.MULTIRUN:  # a single run has no job number (hydra.job.num is '???' there)
             return 0, False
         return int(hc.job.num), True
-    except (ValueError, ImportError, TypeError, OmegaConfBaseException):
+    except (ValueError, TypeError, OmegaConfBaseException):
         return 0, False
 
 

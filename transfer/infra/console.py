@@ -6,6 +6,7 @@ on that of Hydra's own logging.
 from __future__ import annotations
 
 import logging
+import re
 
 __all__ = ["JobConsole", "SweepConsole", "CONSOLE_LOGGERS"]
 
@@ -27,10 +28,18 @@ class JobConsole(logging.Filter):
         return any(record.name == n or record.name.startswith(n + ".") for n in CONSOLE_LOGGERS)
 
 
+_JOBLIB = re.compile(r"Joblib\.Parallel\(n_jobs=(?P<workers>[^,]+),.*\) is launching (?P<jobs>\d+) jobs")
+
+
 class SweepConsole(logging.Filter):
     """Drops the launchers' line per job (``#3 : adviser=frozen seed=1 ...``): each job's own lines name it (its
-    overrides are in its folder, ``.hydra/overrides.yaml``)."""
+    overrides are in its folder, ``.hydra/overrides.yaml``); and shortens the joblib launcher's dump of its
+    ``Parallel`` arguments to how many jobs it launches on how many workers."""
 
     def filter(self, record: logging.LogRecord) -> bool:
-        msg = record.msg if isinstance(record.msg, str) else ""
+        msg = record.getMessage() if isinstance(record.msg, str) else ""
+        joblib = _JOBLIB.match(msg)
+        if joblib:
+            record.msg, record.args = f"Launching {joblib['jobs']} jobs on {joblib['workers']} joblib workers", None
+            return True
         return not msg.lstrip("\t ").startswith("#") or " : " not in msg

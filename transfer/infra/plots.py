@@ -2,6 +2,7 @@
 and NRMSE learning curves."""
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -126,8 +127,8 @@ def plot_ratios_per_log(path: Path, cells: Mapping[str, tuple], title: str = "",
     ax.axvline(1.0, color="k", ls="--", lw=1)
     ax.set_yticks(range(len(rows)), [c for c, _ in reversed(rows)])
     ax.set_ylim(-0.7, len(rows) - 0.3)
-    ax.set_xlabel("AUC(arm) / AUC(from scratch) per log, at the step size chosen leave-one-log-out "
-                  "(< 1: learns faster); bar: mean, line: 95 % t-interval over logs", fontsize=8)
+    ax.set_xlabel("AUC(arm) / AUC(from scratch) per log, at the step size chosen leave-one-log-out (< 1: learns "
+                  "faster)\nbar: the mean over logs; line: its 95 % t-interval", fontsize=8)
     ax.grid(alpha=0.3, axis="x")
     handles, labels = ax.get_legend_handles_labels()
     seen = {}
@@ -137,9 +138,10 @@ def plot_ratios_per_log(path: Path, cells: Mapping[str, tuple], title: str = "",
         ax.legend(list(seen.values()), list(seen), fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     if title:
         ax.set_title(title, fontsize=9)
+    footer = "\n".join(textwrap.wrap(footer, 150)) if footer else ""
     if footer:
         fig.text(0.01, 0.005, footer, fontsize=6.5, color="0.35", ha="left", va="bottom")
-    fig.tight_layout(rect=(0, 0.03 if footer else 0, 1, 1))
+    fig.tight_layout(rect=(0, 0.035 * (footer.count("\n") + 1) if footer else 0, 1, 1))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import platform
+import re
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -190,5 +191,6 @@ def provenance(command: str, code_versions) -> str:
     """Where a figure comes from, in one line: the command, the date, the commit of the report and the code versions
     of the runs, the machine kind."""
     codes = ", ".join(sorted(str(c)[:12] for c in code_versions)) or "unknown"
+    command = re.sub(r"^\S*python3?(?=\s)", "python", command)  # the interpreter's path says nothing here
     return (f"{command} · {_dt.date.today().isoformat()} · commit {git_commit()[:7]} (runs: code {codes}) · "
             f"{machine_kind()}")
