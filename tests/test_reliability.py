@@ -24,7 +24,7 @@ def test_a_crashing_job_fails_alone_and_resume_completes_the_sweep(tmp_path):
     assert "DivergenceError: GVF" in open(tb).read()
     # re-running the good part plus a new seed: the FINISHED config is skipped, only the new one runs
     p = _sweep(tmp_path, uri, "learner.alpha=0.1", seeds="0,1", launcher="basic")
-    assert "resume: config" in p.stderr + p.stdout
+    assert "already FINISHED" in p.stderr + p.stdout and "skipped" in p.stderr + p.stdout
     runs = c.search_runs([eid], "attributes.status = 'FINISHED'")
     assert sorted(r.data.tags["seed"] for r in runs) == ["0", "1"]
     p = _sweep(tmp_path, uri, "learner.alpha=0.1", "resume=false", seeds="1", launcher="basic")

@@ -10,7 +10,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from transfer.config import ConfigError, check_inputs, check_schema
-from transfer.experiments.common import sweep_name, tracker_for
+from transfer.experiments.common import FILE_ONLY, sweep_name, tracker_for
 from transfer.infra.resume import find_finished, resume_tags
 
 FAMILIES = {
@@ -52,9 +52,11 @@ def _finished_before(cfg, out_dir: Path) -> dict | None:
     if r is None:
         return None
     tracker.add_to_sweep(r.info.run_id, sweep_name(cfg))
-    logging.getLogger(__name__).info("resume: config %s with the same input files and code (resume key %s) already has "
-                                     "FINISHED run %s (%s): skipped (resume=false to run it again)",
-                                     tags["config_hash"], tags["resume_key"], r.info.run_id, r.info.run_name)
+    log = logging.getLogger(__name__)
+    log.info("resume: %s already FINISHED (run %s): skipped (resume=false runs it again)", r.info.run_name,
+             r.info.run_id[:8])  # the console's line; the log file's says why
+    log.info("resume: config %s with the same input files and code (resume key %s) already has FINISHED run %s (%s)",
+             tags["config_hash"], tags["resume_key"], r.info.run_id, r.info.run_name, extra=FILE_ONLY)
     metrics = dict(r.data.metrics)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").write_text(json.dumps({
