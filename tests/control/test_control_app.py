@@ -1,6 +1,7 @@
 """``experiment=reflex_control`` end to end, in seconds: a short closed-loop episode in simulation with the reflex on a
 (hand-made, frozen) adviser's prediction, and one without a reflex, both tracked in MLflow; their outputs (summary
-metrics, every firing logged, the per-packet decisions) and the control report over the two."""
+metrics, every firing logged, the per-packet decisions), a random reflex matched to the first one's firing rate (read
+from the MLflow store), and the control report over the three."""
 from __future__ import annotations
 
 import json
@@ -32,7 +33,10 @@ def episodes(tmp_path_factory, handmade_adviser):
     out = {}
     for name, extra in {"reflex": ["adviser=frozen", f"adviser.uri={folder}", "reflex=bump", "reflex.source=adviser",
                                    "reflex.threshold=0.5"],  # the hand-made fit of a 0/1 indicator: its own level,
-                        "none": ["adviser=none", "reflex=none"]}.items():
+                        "none": ["adviser=none", "reflex=none"],
+                        # the control for firing itself: the rate of the frozen adviser's cell on this seed (seed=2)
+                        "random": ["adviser=none", "reflex=random", "reflex.match_sweep=reflex-test",
+                                   "reflex.match_arm=frozen", "reflex.match_source=adviser"]}.items():
         with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
             cfg = compose(config_name="config", overrides=OVERRIDES + root + extra)
         out[name] = (run(cfg, tmp / name), tmp / name)
@@ -79,11 +83,50 @@ def test_control_report_over_the_sweep(episodes):
 
     tmp = episodes["tmp"]
     table, doc, out_dir = control_report("reflex-test", f"sqlite:///{tmp}/mlflow.db", tmp / "reports")
-    assert set(table["cell"]) == {"no reflex", "frozen (on the adviser)"}
+    rand = "random (matched to frozen (on the adviser))"
+    assert set(table["cell"]) == {"no reflex", "frozen (on the adviser)", rand}
     r = table.set_index("cell").loc["frozen (on the adviser)"]
     none = table.set_index("cell").loc["no reflex"]
     assert r["n_seeds"] == none["n_seeds"] == 1
     assert r["reduction_first_min"] == pytest.approx(1 - r["collisions_first_min"] / none["collisions_first_min"])
+    assert r["avoided"] == none["collisions"] - r["collisions"]
+    assert table.set_index("cell").loc[rand, "reference_cell"] == "frozen (on the adviser)"
+    assert rand in (out_dir / "control_report.md").read_text()
     for f in ("control_report.md", "control_report.json", "control_report.csv", "episodes.csv",
               "collisions_per_minute.png"):
         assert (out_dir / f).is_file(), f
+
+
+def test_the_random_reflex_fires_at_the_rate_of_the_same_seed_reference_run(episodes):
+    """reflex=random with match_sweep: the rate is the frozen adviser cell's firings per minute on seed 2, read from
+    the run that episode logged; the run says so (tags, metrics, summary) and its mu is the mixture's."""
+    from mlflow.tracking import MlflowClient
+
+    from transfer.control.reflex import fire_probability
+
+    ref, out_ref = episodes["reflex"]
+    metrics, out = episodes["random"]
+    summary = json.loads((out / "summary.json").read_text())
+    ref_id = json.loads((out_ref / "summary.json").read_text())["mlflow_run_id"]
+    want = ref["control/firings"] / (12.0 / 60.0)
+    assert summary["reflex_kind"] == "random" and summary["reflex_rate"]["reflex_rate_source"] == "matched"
+    assert summary["reflex_rate"]["reflex_match_run"] == ref_id
+    assert metrics["control/reflex_rate_per_min_target"] == pytest.approx(want)
+    q = fire_probability(want, 0.015, 50)
+    assert metrics["control/reflex_q"] == pytest.approx(q)
+    run = MlflowClient(f"sqlite:///{episodes['tmp']}/mlflow.db").get_run(summary["mlflow_run_id"])
+    assert run.data.tags["reflex_rate_source"] == "matched" and run.data.tags["reflex_match_run"] == ref_id
+    assert float(run.data.tags["reflex_rate_per_min"]) == pytest.approx(want)
+    assert run.data.tags["reflex_kind"] == "random" and "reflex_threshold" not in run.data.tags
+    assert float(json.loads((out_ref / "summary.json").read_text())["metrics"]["control/firings"]) >= 1
+    ep = pd.read_parquet(out / "episode.parquet")
+    fired = ep["fired"].to_numpy()
+    # the behaviour's forward after its own forward (its mode forward: mu_b = 1 - p_turn = 1 here) is logged with
+    # (1 - q) mu_b; a coin firing out of contact after it: mu = q exactly (the behaviour never backs off unprovoked)
+    bump = (ep["bump_left"] | ep["bump_right"]).to_numpy()
+    fwd = (ep["decided_by"] == 0).to_numpy() & (ep["decided_action"] == 0).to_numpy()
+    after = np.concatenate([[False], fwd[:-1]])
+    assert (fwd & after).any()
+    np.testing.assert_allclose(ep["decided_mu"].to_numpy()[fwd & after], 1 - q, rtol=1e-12)
+    free = fired & ~bump & after
+    np.testing.assert_allclose(ep["decided_mu"].to_numpy()[free], q, rtol=1e-12)

@@ -62,3 +62,29 @@ def test_firings_false_alarms_and_prevented():
     # without the counterfactual the false alarms are unknown, not zero
     g = firing_table([{"k": 200, "cf_first": None}], bump, value, 0.5, 33, DT)
     assert math.isnan(episode_metrics(bump, DT, g)["control/false_alarms_per_min"])
+
+
+def test_would_have_bumped_is_counted_once_per_approach_and_contact_firings_apart():
+    """An approach runs from the end of one contact episode to the end of the next; the firings out of contact whose
+    counterfactual bumped count once per approach; firings in contact are counted apart.  Reference: a plain walk
+    over the packets that numbers the approaches as it goes."""
+    rng = np.random.default_rng(8)
+    n = 6000
+    bump = np.zeros(n, dtype=bool)
+    for start in (700, 2000, 2040, 4100):  # four contact episodes (2000 and 2040 are two: the bumper opens between)
+        bump[start:start + 20] = True
+    ks = sorted(rng.choice(n - 40, size=40, replace=False).tolist()) + [705, 2045]  # two firings surely in contact
+    firings = [{"k": k, "cf_first": int(rng.choice([-1, 5, 20]))} for k in sorted(set(ks))]
+    f = firing_table(firings, bump, np.zeros(n), 0.5, 33, DT)
+    approach_of, a = [], 0
+    for k in range(n):  # the approach a packet belongs to: contact episodes ended at or before it
+        if k > 0 and bump[k - 1] and not bump[k]:
+            a += 1
+        approach_of.append(a)
+    assert f["approach"].tolist() == [approach_of[x["k"]] for x in firings]
+    hit = {approach_of[x["k"]] for x in firings if x["cf_first"] > 0 and not bump[x["k"]]}
+    n_hit = sum(1 for x in firings if x["cf_first"] > 0 and not bump[x["k"]])
+    m = episode_metrics(bump, DT, f)
+    assert m["control/cf_bump_approaches"] == len(hit) < n_hit == m["control/cf_bump_firings"]
+    assert m["control/firings_in_contact"] == sum(bool(bump[x["k"]]) for x in firings) >= 2
+    assert m["control/firings_per_min"] == len(firings) / (n * DT / 60)

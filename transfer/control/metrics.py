@@ -10,7 +10,15 @@ r"""What an episode of prediction-driven control achieved, from its per-packet a
 * a **false alarm** is a firing after which driving forward would not have bumped within the horizon;
 * a firing **prevented** a bump when driving forward would have bumped within the horizon, the episode did not, and
   no bumper was closed when it fired; ``first_prevented_s`` is the time of the first such firing (the time until the
-  reflex first prevents a bump).
+  reflex first prevents a bump).  Counted per firing this overcounts (the response outlasts the horizon, so "the
+  episode did not bump" is nearly automatic, and repeated firings at one wall each count): it is a diagnostic;
+  collisions avoided are the paired difference from no reflex (``transfer.control.report``);
+* an **approach** is the stretch of packets from the end of one contact episode (a bumper opens) to the end of the
+  next one (or the end of the episode): firing ``i``'s approach is the number of contact episodes that ended at or
+  before its packet.  ``cf_bump_approaches`` counts the approaches with at least one firing out of contact whose
+  counterfactual bumped -- "the counterfactual would have bumped", once per approach (a lower bound: two walls
+  avoided with no contact between them count once); ``cf_bump_firings`` counts such firings; the firings made while
+  a bumper is closed (``firings_in_contact``, never a false alarm: forward keeps the bumper closed) are counted apart.
 """
 from __future__ import annotations
 
@@ -19,16 +27,22 @@ import math
 import numpy as np
 import pandas as pd
 
-__all__ = ["onsets", "firing_table", "episode_metrics", "minute_bins", "prediction_error", "FIRING_COLUMNS"]
+__all__ = ["onsets", "contact_ends", "firing_table", "episode_metrics", "minute_bins", "prediction_error", "FIRING_COLUMNS"]
 
-FIRING_COLUMNS = ["k", "t_s", "minute", "value", "threshold", "in_contact", "bump_within_horizon", "cf_bump",
-                  "cf_first_s", "false_alarm", "prevented"]
+FIRING_COLUMNS = ["k", "t_s", "minute", "value", "threshold", "in_contact", "approach", "bump_within_horizon",
+                  "cf_bump", "cf_first_s", "false_alarm", "prevented"]
 
 
 def onsets(bump: np.ndarray) -> np.ndarray:
     """Packets where a bumper closes (rising edges of ``bump``; packet 0 if closed)."""
     b = np.asarray(bump, dtype=bool)
     return np.flatnonzero(b & ~np.concatenate([[False], b[:-1]]))
+
+
+def contact_ends(bump: np.ndarray) -> np.ndarray:
+    """Packets where a contact episode has ended: a bumper open after one closed (falling edges of ``bump``)."""
+    b = np.asarray(bump, dtype=bool)
+    return np.flatnonzero(~b & np.concatenate([[False], b[:-1]]))
 
 
 def minute_bins(n: int, period_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -44,6 +58,7 @@ def firing_table(firings: list, bump: np.ndarray, value: np.ndarray, threshold: 
     """One row per firing (:data:`FIRING_COLUMNS`); ``firings``: ``[{"k", "cf_first"}]`` (cf_first: packets to
     the first bump of the counterfactual, -1 for none, None when it was not run)."""
     b = np.asarray(bump, dtype=bool)
+    ends = contact_ends(b)
     rows = []
     for f in firings:
         k, cf = int(f["k"]), f.get("cf_first")
@@ -52,6 +67,7 @@ def firing_table(firings: list, bump: np.ndarray, value: np.ndarray, threshold: 
         factual = bool(b[k + 1:k + 1 + horizon].any())
         rows.append({"k": k, "t_s": k * period_s, "minute": int(k * period_s // 60.0) + 1,
                      "value": float(value[k]), "threshold": float(threshold), "in_contact": bool(b[k]),
+                     "approach": int(np.searchsorted(ends, k, side="right")),
                      "bump_within_horizon": factual, "cf_bump": cf_bump if known else None,
                      "cf_first_s": (cf * period_s if cf_bump else None) if known else None,
                      "false_alarm": (not cf_bump) if known else None,
@@ -86,9 +102,16 @@ def episode_metrics(bump: np.ndarray, period_s: float, fired: pd.DataFrame) -> d
         for m in range(1, len(length) + 1):
             out[f"control/false_alarms_per_min/{m}"] = float(
                 known["false_alarm"].astype(bool)[known["minute"] == m].sum()) / length[m - 1] if len(known) else 0.0
-    if len(fired):
-        out["control/firings_in_contact"] = float(fired["in_contact"].sum())
-        out["control/firings_followed_by_bump"] = float(fired["bump_within_horizon"].sum())
+    out["control/firings_per_min"] = len(fired) / minutes if n else math.nan
+    out["control/firings_in_contact"] = float(fired["in_contact"].astype(bool).sum()) if len(fired) else 0.0
+    out["control/firings_followed_by_bump"] = float(fired["bump_within_horizon"].astype(bool).sum()) if len(fired) \
+        else 0.0
+    if len(fired) and len(known) < len(fired):
+        out["control/cf_bump_firings"] = out["control/cf_bump_approaches"] = float("nan")
+    else:  # would have bumped under forward, out of contact: per firing, and once per approach
+        hit = known[known["cf_bump"].astype(bool) & ~known["in_contact"].astype(bool)] if len(known) else known
+        out["control/cf_bump_firings"] = float(len(hit))
+        out["control/cf_bump_approaches"] = float(hit["approach"].nunique()) if len(hit) else 0.0
     return out
 
 

@@ -27,8 +27,11 @@ call per packet.
 **The random reflex** (``kind: random``, ``conf/reflex/random.yaml``, :class:`RandomReflex`): the control for
 firing itself.  The same response, fired at random times: when idle, at every packet, with probability q
 independently of everything (its own coin; the prediction is not read), so that it fires ``rate_per_min`` times a
-minute on average.  A response of L packets leaves 60 / period - r L idle packets a minute at r firings a minute,
-so q = r / (60 / period - r L) (:func:`fire_probability`).  The rate is that of a named reference cell on the same
+minute on average.  The coin is thrown at every packet on which the reflex is idle, the firing packet included
+(the response's first action is decided on it, and its L - 1 other packets follow), so at r firings a minute it is
+thrown on N - r (L - 1) of a minute's N = 60 / period packets, and q (N - r (L - 1)) = r:
+q = r / (N - r (L - 1)) (:func:`fire_probability`; one firing per N / r packets on average, a renewal cycle of
+(1 - q) / q idle packets and L response packets).  The rate is that of a named reference cell on the same
 seed (``transfer.experiments.reflex_control`` reads it from the reference cell's run: ``match_*``), or given.
 
 mu with a random firing.  At an idle packet the action is the reflex's first one w.p. q, else the behaviour's, so
@@ -128,6 +131,9 @@ class Reflex:
 
     def __init__(self, rdef: ReflexDef, period_s: float, rng: np.random.Generator, forward_mm_s: float = 200.0):
         rdef.check(period_s)
+        if rdef.kind != "threshold" and type(self) is Reflex:
+            raise ReflexError(f"reflex ({rdef.name}): kind: {rdef.kind!r} is not the threshold rule of Reflex; make "
+                              f"the reflex with transfer.control.reflex.make_reflex (kind random: RandomReflex)")
         self.rdef, self.rng = rdef, rng
         self.threshold = float(rdef.threshold)
         self.commands = wheel_commands(forward_mm_s, rdef.backup_mm_s, rdef.turn_mm_s)
@@ -218,14 +224,24 @@ class RandomReflex(Reflex):
 
 def fire_probability(rate_per_min: float, period_s: float, length: int) -> float:
     r"""The per-idle-packet firing probability q of a random reflex that fires ``rate_per_min`` times a minute on
-    average: a minute holds N = 60 / period packets, r responses of L packets take r L of them, and q (N - r L) = r,
-    so q = r / (N - r L).  A rate that leaves no idle packet is refused."""
+    average.  A minute holds N = 60 / period packets; the coin is thrown at every idle packet, the firing one
+    included (it is the response's first packet), so r responses of L packets leave N - r (L - 1) packets with a
+    throw, and
+
+        q (N - r (L - 1)) = r,   q = r / (N - r (L - 1)).
+
+    Equivalently, a cycle is (1 - q) / q idle packets without a firing, then the L packets of the response: its mean
+    1 / q - 1 + L = N / r packets.  A rate needing q > 1 (r L > N: the responses alone fill the minute) is refused."""
     n = 60.0 / period_s
-    idle = n - rate_per_min * length
-    if rate_per_min < 0 or idle <= rate_per_min:
+    if not (math.isfinite(rate_per_min) and rate_per_min >= 0):
+        raise ReflexError(f"reflex: rate_per_min: expected a number >= 0 (firings per minute), got {rate_per_min!r}")
+    if rate_per_min == 0:
+        return 0.0
+    throws = n - rate_per_min * (length - 1)
+    if throws < rate_per_min:
         raise ReflexError(f"reflex: rate_per_min={rate_per_min:g}: at {length} packets a response, a minute "
-                          f"({n:.0f} packets) cannot hold that many firings")
-    return float(rate_per_min / idle)
+                          f"({n:.0f} packets) holds at most {n / length:.1f} firings")
+    return float(rate_per_min / throws)
 
 
 def make_reflex(rdef: ReflexDef, period_s: float, rng: np.random.Generator, forward_mm_s: float = 200.0,

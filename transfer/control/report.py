@@ -10,10 +10,17 @@ virtual robot's episode, the same start and behaviour stream in every cell, so c
 * per minute m: collisions per minute, mean over seeds with a 95 % Student-t interval (``gvf.evaluation.mean_ci``);
 * collisions in the first minute, and the reduction relative to no reflex, 1 - arm / none, per seed (paired) and as
   the ratio of the means;
-* collisions avoided: over the whole episode relative to no reflex, and the bumps the reflex prevented (firings after
-  which driving forward would have bumped within the horizon, and the episode did not: the counterfactual);
-* false alarms per minute (firings after which driving forward would not have bumped within the horizon), firings per
-  minute, the time until the reflex first prevents a bump;
+* **collisions avoided**, the paired difference from no reflex per seed s, d_s = (collisions with no reflex)_s -
+  (collisions with the arm)_s: in the first minute, over the episode, per minute of the episode (the rates'
+  difference), and per minute m of the episode (a curve); mean over the seeds both cells have, with a 95 % Student-t
+  interval over them (``gvf.evaluation.mean_ci``: mean +- t_{0.975, n-1} sd(d) / sqrt(n));
+* the **random reflex** (``reflex=random``: the same response at random times, at a reference cell's firing rate on
+  the same seed) is its own row, ``random (matched to CELL)`` or ``random (R/min)``; matched, it also gives the
+  collisions its reference cell avoided beyond it, per seed (random's collisions - the reference's), with an interval;
+* diagnostics of the firings: "the counterfactual would have bumped" once per approach (``control/cf_bump_approaches``,
+  ``transfer.control.metrics``) and per firing, the firings made in contact apart, the bumps "prevented" per firing
+  (the old count, an overcount), false alarms per minute (firings after which driving forward would not have bumped
+  within the horizon), firings per minute, the time until the reflex first prevents a bump;
 * learning from scratch: the first minute whose collision rate (mean over seeds) is at most each sim-trained arm's
   first-minute rate, and the collisions it costs on the way (its collisions in the minutes before).
 
@@ -40,9 +47,9 @@ from transfer.infra.tracking import Tracker, resolve_uri, sweep_tag
 log = logging.getLogger(__name__)
 
 __all__ = ["control_runs", "episodes_table", "build_control_report", "write_control_report", "control_report", "main",
-           "NO_REFLEX", "SCRATCH"]
+           "cell_of", "NO_REFLEX", "SCRATCH", "RANDOM"]
 
-NO_REFLEX, SCRATCH = "no reflex", "from scratch"
+NO_REFLEX, SCRATCH, RANDOM = "no reflex", "from scratch", "random"
 GOAL_REDUCTION, GOAL_FALSE_ALARMS = 0.80, 1.0
 
 
@@ -69,11 +76,15 @@ def control_runs(tracking_uri: str, target: str) -> list:
     return runs
 
 
-def cell_of(arm: str, reflex: str, source: str = "real") -> str:
+def cell_of(arm: str, reflex: str, source: str = "real", kind: str = "threshold", match: str | None = None,
+            rate: float | None = None) -> str:
     """The cell of an episode: no reflex; from scratch; the arm's name (with ``reflex=bump`` on its real GVFs), with
-    the reflex's name or ``on the adviser`` when they differ."""
+    the reflex's name or ``on the adviser`` when they differ; a random reflex: ``random (matched to CELL)`` (``match``:
+    the reference's cell) or ``random (R/min)``, whatever the arm (its coin reads no prediction)."""
     if reflex == "none":
         return NO_REFLEX
+    if kind == "random":
+        return f"{RANDOM} (matched to {match})" if match else f"{RANDOM} ({rate:g}/min)"
     name = SCRATCH if arm == "none" else arm
     extra = [reflex] if reflex != "bump" else []
     extra += ["on the adviser"] if source == "adviser" else []
@@ -85,14 +96,21 @@ def episodes_table(runs: list) -> pd.DataFrame:
     rows = []
     for r in runs:
         t = r.data.tags
+        kind = t.get("reflex_kind", "threshold")
+        match = None
+        if kind == "random" and t.get("reflex_rate_source") == "matched":
+            match = cell_of(t.get("reflex_match_arm", "?"), t.get("reflex_match_reflex", "bump"),
+                            t.get("reflex_match_source", "real"))
+        rate = float(t.get("reflex_rate_per_min", "nan"))
         rows.append({"run_id": r.info.run_id, "status": r.info.status, "start_time": r.info.start_time,
                      "arm": t.get("arm", "?"), "reflex": t.get("reflex", "?"), "seed": int(t.get("seed", -1)),
-                     "reflex_source": t.get("reflex_source", "real"),
+                     "reflex_source": t.get("reflex_source", "real"), "reflex_kind": kind, "reference_cell": match,
+                     "reflex_rate_per_min": rate, "reflex_rate_source": t.get("reflex_rate_source", ""),
+                     "cell": cell_of(t.get("arm", "?"), t.get("reflex", "?"), t.get("reflex_source", "real"), kind,
+                                     match, rate),
                      "robot_domain": t.get("robot_domain", ""), "sim_domain": t.get("sim_domain", ""),
                      "git_commit": t.get("git_commit", ""), **r.data.metrics})
-    df = pd.DataFrame(rows).sort_values("start_time").drop_duplicates(["arm", "reflex", "reflex_source", "seed"],
-                                                                     keep="last")  # the latest run, whole
-    df["cell"] = [cell_of(a, x, s) for a, x, s in zip(df["arm"], df["reflex"], df["reflex_source"])]
+    df = pd.DataFrame(rows).sort_values("start_time").drop_duplicates(["cell", "seed"], keep="last")  # the latest
     return df.sort_values(["cell", "seed"]).reset_index(drop=True)
 
 
@@ -105,6 +123,19 @@ def _minutes(df: pd.DataFrame) -> list[int]:
     return sorted({int(c.rsplit("/", 1)[1]) for c in df.columns if c.startswith("control/collisions_per_min/")})
 
 
+def _paired(g: pd.DataFrame, base: pd.DataFrame, key: str) -> np.ndarray:
+    """d_s = base_s - arm_s of metric ``key`` over the seeds both have it for (finite): collisions avoided per seed."""
+    if key not in g or key not in base:
+        return np.zeros(0)
+    seeds = sorted(set(g.index) & set(base.index))
+    d = base.loc[seeds, key].to_numpy(float) - g.loc[seeds, key].to_numpy(float)
+    return d[np.isfinite(d)]
+
+
+def _put(row: dict, key: str, c: dict) -> None:
+    row[key], row[f"{key}_ci_low"], row[f"{key}_ci_high"] = c["mean"], c["low"], c["high"]
+
+
 def build_control_report(episodes: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
     """(one row per cell, the report document)."""
     done = episodes[episodes["status"] == "FINISHED"]
@@ -112,8 +143,10 @@ def build_control_report(episodes: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
     base = done[done["cell"] == NO_REFLEX].set_index("seed")
     cells, doc = [], {"cells": {}, "minutes": minutes, "goal": {"reduction_first_min": GOAL_REDUCTION,
                                                                    "false_alarms_per_min": GOAL_FALSE_ALARMS}}
-    order = [NO_REFLEX, SCRATCH] + sorted(c for c in episodes["cell"].unique() if c not in (NO_REFLEX, SCRATCH))
-    for cell in [c for c in order if c in set(episodes["cell"])]:
+    present = set(episodes["cell"])
+    randoms = sorted(c for c in present if c.startswith(RANDOM + " ("))
+    order = [NO_REFLEX, SCRATCH] + sorted(c for c in present if c not in (NO_REFLEX, SCRATCH, *randoms)) + randoms
+    for cell in [c for c in order if c in present]:
         g = done[done["cell"] == cell].set_index("seed")
         bad = episodes[(episodes["cell"] == cell) & (episodes["status"] != "FINISHED")]
         row = {"cell": cell, "arm": g["arm"].iloc[0] if len(g) else "", "n_seeds": len(g),
@@ -125,25 +158,50 @@ def build_control_report(episodes: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
                     "collisions_first_min_ci_high": first["high"]})
         total = _ci(g.get("control/collisions", pd.Series(dtype=float)))
         row["collisions"] = total["mean"]
-        for key in ("false_alarms_per_min", "firings", "prevented", "first_prevented_s", "collisions_per_min"):
-            c = _ci(g.get(f"control/{key}", pd.Series(dtype=float)))
-            row[key], row[f"{key}_ci_low"], row[f"{key}_ci_high"] = c["mean"], c["low"], c["high"]
+        for key in ("false_alarms_per_min", "firings", "firings_per_min", "firings_in_contact", "cf_bump_approaches",
+                    "cf_bump_firings", "prevented", "first_prevented_s", "collisions_per_min"):
+            _put(row, key, _ci(g.get(f"control/{key}", pd.Series(dtype=float))))
         if "control/first_prevented_s" in g:
             row["seeds_with_a_prevented_bump"] = int(np.isfinite(g["control/first_prevented_s"].to_numpy(float)).sum())
+        if cell.startswith(RANDOM + " ("):
+            row["reflex_rate_per_min"] = float(np.nanmean(g["reflex_rate_per_min"].to_numpy(float))) if len(g) \
+                else np.nan
+            row["reference_cell"] = next((r for r in g["reference_cell"] if isinstance(r, str) and r), "")
         paired = sorted(set(g.index) & set(base.index))
+        avoided_curve = {}
         if cell != NO_REFLEX and paired:
             a = g.loc[paired, "control/collisions_first_min"].to_numpy(float)
             b = base.loc[paired, "control/collisions_first_min"].to_numpy(float)
             ok = b > 0
             red = _ci(1.0 - a[ok] / b[ok])
             row.update({"reduction_first_min": red["mean"], "reduction_first_min_ci_low": red["low"],
-                        "reduction_first_min_ci_high": red["high"], "n_paired": int(ok.sum()),
+                        "reduction_first_min_ci_high": red["high"], "n_paired": len(paired),
+                        "n_paired_reduction": int(ok.sum()),
                         "reduction_first_min_of_means": 1.0 - a.mean() / b.mean() if b.mean() > 0 else np.nan})
             at, bt = g.loc[paired, "control/collisions"].to_numpy(float), base.loc[paired, "control/collisions"].to_numpy(float)
-            row["collisions_avoided"] = float(np.mean(bt - at))
             row["reduction_total_of_means"] = 1.0 - at.mean() / bt.mean() if bt.mean() > 0 else np.nan
+            # collisions avoided, paired by seed: d_s = none_s - arm_s; mean and 95 % t-interval over the seeds
+            _put(row, "avoided_first_min", _ci(_paired(g, base, "control/collisions_first_min")))
+            _put(row, "avoided", _ci(_paired(g, base, "control/collisions")))
+            _put(row, "avoided_per_min", _ci(_paired(g, base, "control/collisions_per_min")))
+            row["collisions_avoided"] = row["avoided"]
+            avoided_curve = {m: _ci(_paired(g, base, f"control/collisions_per_min/{m}")) for m in minutes}
         cells.append(row)
-        doc["cells"][cell] = {"row": row, "collisions_per_min": curve}
+        doc["cells"][cell] = {"row": row, "collisions_per_min": curve, "avoided_per_min": avoided_curve}
+    for cell, c in doc["cells"].items():  # a matched random reflex against its reference cell, paired by seed
+        ref = c["row"].get("reference_cell")
+        if not ref or ref not in doc["cells"]:
+            continue
+        g = done[done["cell"] == cell].set_index("seed")
+        r = done[done["cell"] == ref].set_index("seed")
+        # the reference's avoided minus the random reflex's: (none - ref) - (none - random) = random - ref, per seed
+        for key, metric in (("reference_minus_random", "control/collisions"),
+                            ("reference_minus_random_first_min", "control/collisions_first_min")):
+            _put(c["row"], key, _ci(_paired(r, g, metric)))
+        rr, rg = doc["cells"][ref]["row"], c["row"]
+        for key in ("avoided", "avoided_first_min"):
+            rg[f"reference_{key}_ratio"] = (rr.get(key, np.nan) / rg[key]
+                                            if np.isfinite(rg.get(key, np.nan)) and rg.get(key, 0) > 0 else np.nan)
     table = pd.DataFrame(cells)
     doc["scratch_catch_up"] = _catch_up(doc)
     doc["goals"] = _goals(table)
@@ -162,7 +220,7 @@ def _catch_up(doc: dict) -> dict:
     scratch = [cells[SCRATCH]["collisions_per_min"][m]["mean"] for m in minutes]
     out = {}
     for cell, c in cells.items():
-        if cell in (NO_REFLEX, SCRATCH):
+        if cell in (NO_REFLEX, SCRATCH) or cell.startswith(RANDOM + " ("):
             continue
         target = c["collisions_per_min"][minutes[0]]["mean"] if minutes else np.nan
         reach = next((m for m, v in zip(minutes, scratch) if v <= target), None)
@@ -181,7 +239,7 @@ def _catch_up(doc: dict) -> dict:
 def _goals(table: pd.DataFrame) -> dict:
     out = {}
     for _, r in table.iterrows():
-        if r["cell"] in (NO_REFLEX,):
+        if r["cell"] == NO_REFLEX or r["cell"].startswith(RANDOM + " ("):  # the control, not an arm
             continue
         red = r.get("reduction_first_min", np.nan)
         fa = r.get("false_alarms_per_min", np.nan)
@@ -199,17 +257,55 @@ def _fmt(v, pct=False) -> str:
 def _md(table: pd.DataFrame, doc: dict, target: str) -> str:
     lines = [f"# Control report: {target}", "",
              f"{doc['episodes']} episodes; code versions: {', '.join(doc['code_versions'])}. Means over seeds with 95 % "
-             f"t-intervals; reduction = 1 - arm / no reflex, per seed (paired), in the first minute.", "",
-             "| cell | seeds | collisions, 1st min | reduction, 1st min | collisions, all | avoided vs no reflex | "
-             "prevented (counterfactual) | false alarms / min | firings | first prevented (s) |",
+             f"t-intervals. Collisions avoided = (collisions with no reflex) - (collisions with the arm), per seed "
+             f"(paired), then the mean and its t-interval over the seeds; reduction = 1 - arm / no reflex, per seed, "
+             f"in the first minute.", "",
+             "| cell | seeds | collisions, 1st min | avoided, 1st min | reduction, 1st min | collisions, all "
+             "| avoided, all | avoided / min | firings / min | false alarms / min |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in table.iterrows():
-        ci = lambda k, pct=False: (f"{_fmt(r.get(k), pct)} [{_fmt(r.get(k + '_ci_low'), pct)}, "  # noqa: E731
+        ci = lambda k, pct=False: ("–" if not np.isfinite(r.get(k, np.nan)) else  # noqa: E731
+                                   f"{_fmt(r.get(k), pct)} [{_fmt(r.get(k + '_ci_low'), pct)}, "
                                    f"{_fmt(r.get(k + '_ci_high'), pct)}]")
         lines.append(f"| {r['cell']} | {r['n_seeds']}{' (+' + str(r['runs_not_finished']) + ' not finished)' if r['runs_not_finished'] else ''} "
-                     f"| {ci('collisions_first_min')} | {ci('reduction_first_min', True) if 'reduction_first_min' in r and np.isfinite(r.get('reduction_first_min', np.nan)) else '–'} "
-                     f"| {_fmt(r.get('collisions'))} | {_fmt(r.get('collisions_avoided'))} | {ci('prevented')} "
-                     f"| {ci('false_alarms_per_min')} | {_fmt(r.get('firings'))} | {ci('first_prevented_s')} |")
+                     f"| {ci('collisions_first_min')} | {ci('avoided_first_min')} | {ci('reduction_first_min', True)} "
+                     f"| {_fmt(r.get('collisions'))} | {ci('avoided')} | {ci('avoided_per_min')} "
+                     f"| {ci('firings_per_min')} | {ci('false_alarms_per_min')} |")
+    lines += ["", "Firings, diagnostics (mean over seeds [95 % CI]): the counterfactual \"driving forward would have "
+              "bumped within the horizon\", once per approach (at most once between two contacts) and per firing, "
+              "out of contact; firings made while a bumper was closed, apart; \"prevented\" per firing (the "
+              "counterfactual bumped and the episode did not: an overcount, the response outlasts the horizon).", "",
+              "| cell | firings | would have bumped: approaches | ... firings | firings in contact | prevented, per "
+              "firing | first prevented (s) |", "|---|---|---|---|---|---|---|"]
+    for _, r in table.iterrows():
+        if r["cell"] == NO_REFLEX:
+            continue
+        ci = lambda k: ("–" if not np.isfinite(r.get(k, np.nan)) else  # noqa: E731
+                        f"{_fmt(r.get(k))} [{_fmt(r.get(k + '_ci_low'))}, {_fmt(r.get(k + '_ci_high'))}]")
+        lines.append(f"| {r['cell']} | {ci('firings')} | {ci('cf_bump_approaches')} | {ci('cf_bump_firings')} "
+                     f"| {ci('firings_in_contact')} | {ci('prevented')} | {ci('first_prevented_s')} |")
+    randoms = [(c, d["row"]) for c, d in doc["cells"].items() if d["row"].get("reference_cell")]
+    if randoms:
+        lines += ["", "The random reflex against the cell whose firing rate it matches (per seed; reference minus "
+                  "random = the collisions the prediction avoided beyond firing as often at random times):", ""]
+        for cell, r in randoms:
+            ref = r["reference_cell"]
+            ci = lambda k: (f"{_fmt(r.get(k))} [{_fmt(r.get(k + '_ci_low'))}, "  # noqa: E731
+                            f"{_fmt(r.get(k + '_ci_high'))}]")
+            lines.append(f"- {ref}: {ci('reference_minus_random_first_min')} more avoided in the first minute, "
+                         f"{ci('reference_minus_random')} over the episode, than {cell} (mean rate "
+                         f"{_fmt(r.get('reflex_rate_per_min'))}/min); avoided, reference / random: "
+                         f"{_fmt(r.get('reference_avoided_first_min_ratio'))} in the first minute, "
+                         f"{_fmt(r.get('reference_avoided_ratio'))} over the episode"
+                         + ("" if ref in doc["cells"] else " (the reference cell is not in this report)"))
+    lines += ["", "Collisions avoided per minute (no reflex - arm, per seed; mean [95 % CI]):", "",
+              "| cell | " + " | ".join(f"min {m}" for m in doc["minutes"]) + " |",
+              "|---|" + "---|" * len(doc["minutes"])]
+    for cell, c in doc["cells"].items():
+        if c["avoided_per_min"]:
+            lines.append(f"| {cell} | " + " | ".join(
+                f"{_fmt(c['avoided_per_min'][m]['mean'])} [{_fmt(c['avoided_per_min'][m]['low'])}, "
+                f"{_fmt(c['avoided_per_min'][m]['high'])}]" for m in doc["minutes"]) + " |")
     lines += ["", "Collisions per minute (mean [95 % CI]):", "",
               "| cell | " + " | ".join(f"min {m}" for m in doc["minutes"]) + " |",
               "|---|" + "---|" * len(doc["minutes"])]
@@ -251,7 +347,9 @@ def _metrics(table: pd.DataFrame) -> dict:
     for _, r in table.iterrows():
         key = re.sub(r"[^\w.\- /:]+", "", r["cell"]).strip().replace(" ", "_")  # MLflow's metric-name characters
         for k in ("collisions_first_min", "reduction_first_min", "false_alarms_per_min", "collisions", "prevented",
-                  "first_prevented_s"):
+                  "first_prevented_s", "avoided", "avoided_first_min", "avoided_per_min", "firings_per_min",
+                  "cf_bump_approaches", "firings_in_contact", "reference_minus_random",
+                  "reference_minus_random_first_min"):
             v = r.get(k)
             if v is not None and isinstance(v, (int, float)) and np.isfinite(v):
                 out[f"control/{k}/{key}"] = float(v)

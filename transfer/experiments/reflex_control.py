@@ -1,12 +1,17 @@
 """Predictions that act (``experiment=reflex_control``): one closed-loop episode of a virtual robot in a domain that
 differs from the advisers', wandering with (``reflex=bump``) or without (``reflex=none``) a reflex on an off-policy
-prediction, in one of the arms of ``transfer.sim2real.arms`` (``none``: the GVFs learn from scratch on the robot; ``frozen``,
+prediction, or with the same response fired at random times (``reflex=random``: the control for firing itself, at
+``reflex.rate_per_min`` or, with ``reflex.match_sweep``, at the firing rate of the reference cell's run with the same
+seed, read from the tracking store: :func:`resolve_rate`), in one of the arms of ``transfer.sim2real.arms`` (``none``: the GVFs learn from scratch on the robot; ``frozen``,
 ``prior``, ``warm_start``: with a sim-trained adviser).
 
 Stages, each its own MLflow run (tag ``stage``): ``simulate`` and ``adviser`` (``transfer.sim2real``: wander sessions
 in the advisers' domain, cached), then ``control``: the episode (``transfer.control.episode``), its metrics
 (``control/*``, ``transfer.control.metrics``), every firing (``firings.csv``), the per-packet record
-(``episode.parquet``) and a figure.  ``python -m transfer.control.report SWEEP`` compares the arms over seeds.
+(``episode.parquet``) and a figure.  The control run's tags say what its reflex was (``reflex``, ``reflex_source``,
+``reflex_kind``, ``reflex_threshold``; a random reflex's ``reflex_rate_per_min`` and ``reflex_rate_source`` = given |
+matched, with the reference run ``reflex_match_*``).  ``python -m transfer.control.report SWEEP`` compares the arms
+over seeds.
 """
 from __future__ import annotations
 
@@ -18,6 +23,7 @@ import os
 import platform
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,9 +40,10 @@ from transfer.config import adviser_plan, transfer_inputs
 from transfer.control.arm import control_topology
 from transfer.control.episode import run_episode
 from transfer.control.loop import BY_REFLEX, ControlLoop
+from transfer.control.matching import matched_rate
 from transfer.control.metrics import episode_metrics, firing_table, onsets, prediction_error
 from transfer.control.plots import plot_episode, plot_prediction_error
-from transfer.control.reflex import Reflex, ReflexDef
+from transfer.control.reflex import RandomReflex, ReflexDef, make_reflex
 from transfer.experiments.common import run_tags, sweep_name, tracker_for
 from transfer.infra.tracking import flatten, sweep_tag
 from transfer.sim2real import obtain_advisers
@@ -44,7 +51,7 @@ from transfer.sim2real.diagnostics import adviser_ids
 
 log = logging.getLogger(__name__)
 
-__all__ = ["run", "robot_config", "EPISODE_SEED_OFFSET", "reflex_def"]
+__all__ = ["run", "robot_config", "EPISODE_SEED_OFFSET", "reflex_def", "resolve_rate", "reflex_tags"]
 
 #: the robot's simulator seed is this plus the job's seed (the advisers' sessions use seed * 1000 + ...)
 EPISODE_SEED_OFFSET = 100_000
@@ -52,6 +59,37 @@ EPISODE_SEED_OFFSET = 100_000
 
 def reflex_def(cfg) -> ReflexDef:
     return OmegaConf.to_object(cfg.reflex)
+
+
+def resolve_rate(rdef: ReflexDef, tracker, seed: int) -> tuple[ReflexDef, dict]:
+    """A random reflex's firing rate: ``reflex.rate_per_min`` if given, else the reference cell's on the same seed
+    (``reflex.match_*``, :func:`transfer.control.matching.matched_rate`).  Returns the reflex with its rate set, and
+    the tags saying where it came from (``reflex_rate_per_min``, ``reflex_rate_source`` = given | matched, the
+    reference run ...).  A threshold reflex is returned as it is, with no tags."""
+    if not (rdef.enabled and rdef.kind == "random"):
+        return rdef, {}
+    if rdef.rate_per_min is not None:
+        tags = {"reflex_rate_source": "given"}
+        if rdef.match_sweep:
+            log.warning("reflex.rate_per_min=%g is given: reflex.match_sweep=%s is not read", rdef.rate_per_min,
+                        rdef.match_sweep)
+    else:
+        m = matched_rate(tracker, rdef, seed)
+        log.info("random reflex: %.3f firings per minute, matched to run %s (%s, seed %d: %g firings in %g s)",
+                 m.rate_per_min, m.run_id, m.cell, seed, m.firings, m.duration_s)
+        rdef, tags = replace(rdef, rate_per_min=m.rate_per_min), m.tags(rdef.match_sweep)
+    return rdef, {"reflex_rate_per_min": repr(float(rdef.rate_per_min)), **tags}
+
+
+def reflex_tags(rdef: ReflexDef) -> dict:
+    """What a control run says of its reflex: ``reflex``, ``reflex_source``, ``reflex_kind`` and, for the threshold
+    rule, ``reflex_threshold`` (the tags a random reflex's matching reads: :mod:`transfer.control.matching`)."""
+    tags = {"reflex": rdef.name, "reflex_source": rdef.source}
+    if rdef.enabled:
+        tags["reflex_kind"] = rdef.kind
+        if rdef.kind == "threshold":
+            tags["reflex_threshold"] = f"{float(rdef.threshold):g}"
+    return tags
 
 
 def robot_config(cfg) -> dict:
@@ -84,31 +122,34 @@ def run(cfg, out_dir: Path) -> dict:
     rdef.check(period, robot.robot.wheels.max_speed)
     tracker = tracker_for(cfg)
     sweep = sweep_name(cfg)
-    base = {"setting": inputs.setting, "arm": inputs.arm.name, "reflex": rdef.name, "reflex_source": rdef.source,
-            "seed": str(cfg.seed),
+    rdef, rate_tags = resolve_rate(rdef, tracker, int(cfg.seed))  # before the advisers: a missing reference fails fast
+    base = {"setting": inputs.setting, "arm": inputs.arm.name, **reflex_tags(rdef), "seed": str(cfg.seed),
             "sweep": sweep, sweep_tag(sweep): "1", "git_commit": git_commit(), "sim_domain": plan.sim_domain,
             "robot_domain": robot.domain.name}
     advisers, _ = obtain_advisers(inputs, plan, tracker, {**base, "stage": "adviser"})
     topo, hordes, real_names = control_topology(inputs, advisers, plan.bank)
     n = int(round(float(cfg.control.duration_s) / period))
     name = f"{inputs.setting}-{inputs.arm.name}-reflex_{rdef.name}-seed{cfg.seed}"
-    with tracker.run(name, run_tags(cfg, {**base, "stage": "control"})) as run:
+    with tracker.run(name, run_tags(cfg, {**base, **rate_tags, "stage": "control"})) as run:
         run.log_params(flatten(OmegaConf.to_container(cfg, resolve=True)))
         with Simulation(robot) as sim:
-            reflex = Reflex(rdef, period, np.random.default_rng([int(cfg.seed), 0x7EF1E7]),
-                            forward_mm_s=sim.behaviour.wheels(0)[0]) if rdef.enabled else None
+            reflex = make_reflex(rdef, period, np.random.default_rng([int(cfg.seed), 0x7EF1E7]),
+                                 forward_mm_s=sim.behaviour.wheels(0)[0])
             loop = ControlLoop(topo, hordes, inputs.questions, inputs.features, sim.behaviour, reflex,
                                rdef.watched() if rdef.enabled else ())
             loop.warm_up()
             episode = run_episode(sim, loop, n, counterfactual=bool(cfg.control.counterfactual),
                                   progress=bool(cfg.progress))
         rec, bump = episode.record, episode.bump
-        fired = firing_table(episode.firings, bump, rec["value"], rdef.threshold, episode.horizon, period)
+        fired = firing_table(episode.firings, bump, rec["value"], _threshold(rdef), episode.horizon, period)
         metrics = episode_metrics(bump, period, fired)
         metrics.update({f"perf/{k}": float(v) for k, v in episode.timing.items()})
         metrics["control/reflex_share"] = float(np.mean(rec["by"] == BY_REFLEX))
+        if isinstance(reflex, RandomReflex):  # the rate it was set to, and its coin's probability per idle packet
+            metrics["control/reflex_rate_per_min_target"] = float(rdef.rate_per_min)
+            metrics["control/reflex_q"] = reflex.q
         files = _write(cfg, out_dir, topo, episode, fired, metrics, rdef, run.run_id, tracker.uri,
-                       adviser_ids(advisers, plan.uris))
+                       adviser_ids(advisers, plan.uris), rate_tags)
         run.log_metrics({k: v for k, v in metrics.items() if np.isfinite(v)})
         minutes = sorted(int(k.rsplit("/", 1)[1]) for k in metrics if k.startswith("control/collisions_per_min/"))
         run.log_points((f"curve/{what}", metrics[f"control/{what}/{m}"], m) for m in minutes
@@ -126,8 +167,13 @@ def run(cfg, out_dir: Path) -> dict:
     return metrics
 
 
+def _threshold(rdef: ReflexDef) -> float:
+    """The threshold a firing is logged with: nan for a random reflex (its coin does not read one) or none."""
+    return float(rdef.threshold) if rdef.enabled and rdef.kind == "threshold" else float("nan")
+
+
 def _write(cfg, out_dir: Path, topo, episode, fired: pd.DataFrame, metrics: dict, rdef: ReflexDef, run_id, uri,
-           advisers: list) -> list:
+           advisers: list, rate_tags: dict | None = None) -> list:
     rec = episode.record
     frame = {**{k: np.asarray(v) for k, v in episode.columns.items()},
              "decided_action": rec["action"], "decided_mu": rec["mu"], "decided_by": rec["by"], "fired": rec["fired"],
@@ -141,14 +187,15 @@ def _write(cfg, out_dir: Path, topo, episode, fired: pd.DataFrame, metrics: dict
     fa = fired["false_alarm"].to_numpy() if len(fired) and fired["false_alarm"].notna().all() else None
     if cfg.plot.enabled:
         files.append(plot_episode(out_dir / "episode.png", t, onsets(episode.bump), rec["value"],
-                                  rdef.threshold if rdef.enabled else None, rec["fired"], fa,
+                                  _threshold(rdef) if np.isfinite(_threshold(rdef)) else None, rec["fired"], fa,
                                   f"{cfg.experiment.name}: adviser={cfg.adviser.arm} reflex={rdef.name} seed={cfg.seed}"))
     files.append(out_dir / "config.yaml")
     files[-1].write_text(OmegaConf.to_yaml(cfg, resolve=True))
     files.append(out_dir / "topology.json")
     files[-1].write_text(json.dumps(topo.describe(), indent=1))
     summary = {"experiment": cfg.experiment.name, "mlflow_run_id": run_id, "tracking_uri": uri,
-               "arm": cfg.adviser.arm, "reflex": rdef.name, "seed": int(cfg.seed), "advisers": advisers,
+               "arm": cfg.adviser.arm, "reflex": rdef.name, "reflex_kind": rdef.kind if rdef.enabled else None,
+               "reflex_rate": dict(rate_tags or {}), "seed": int(cfg.seed), "advisers": advisers,
                "metrics": {k: (float(v) if np.isfinite(v) else None) for k, v in metrics.items()
                            if k.startswith(("control/", "perf/"))}}
     files.append(out_dir / "summary.json")
