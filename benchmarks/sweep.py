@@ -51,10 +51,11 @@ def worktree(ref: str, where: Path) -> Path:
 
 
 def sweep(code: Path, root: Path, logs, arms: str, alphas: str, name: str, jobs: int, store: str) -> float:
-    """Seconds of wall time of one sweep of the code at ``code`` (run from there, so its own conf/ and packages)."""
+    """Seconds of wall time of one sweep of the code at ``code`` (run from there, so its own conf/ and packages), as
+    ``make run`` runs it (no figures per job: the report draws them)."""
     cmd = [sys.executable, "-m", "transfer.app", "-m", "experiment=lightbump_transfer", f"adviser={arms}",
            f"learner.alpha={alphas}", f"real.path={','.join(str(p) for p in logs)}", f"transfer.sweep={name}",
-           "progress=false", f"paths.root={root}", f"tracking.uri=sqlite:///{root}/{store}.db",
+           "progress=false", "plot.enabled=false", f"paths.root={root}", f"tracking.uri=sqlite:///{root}/{store}.db",
            "hydra/launcher=joblib", f"hydra.launcher.n_jobs={jobs}"]
     env = {**os.environ, "PYTHONPATH": str(code)}
     t0 = time.perf_counter()
