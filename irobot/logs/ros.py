@@ -91,7 +91,7 @@ def _bag_error(path: Path, exc: Exception) -> LogFormatError:
 def typestore(ros_version: int):
     """A rosbags typestore (ROS 1 Noetic or ROS 2 Humble) with the driver messages registered."""
     # optional format: rosbags loads its message stores on import; only a ROS log pays it
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # optional reader: only for ROS bags
 
     store = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
     types: dict[str, Any] = {}
@@ -165,8 +165,8 @@ def _read_messages(path: Path, opts: Mapping[str, Any]) -> tuple[dict, dict, str
     from rosbags.highlevel import AnyReader, AnyReaderError  # optional format (see typestore)
     from rosbags.rosbag1 import ReaderError as Reader1Error
     from rosbags.rosbag2 import ReaderError as Reader2Error
-    from rosbags.serde import SerdeError
-    from rosbags.typesys import TypesysError
+    from rosbags.serde import SerdeError  # optional reader: only for ROS bags
+    from rosbags.typesys import TypesysError  # optional reader: only for ROS bags
 
     # rosbags checks some invariants of the file's records with `assert`; a corrupt bag can trip them.
     bag_errors = (AnyReaderError, Reader1Error, Reader2Error, SerdeError, TypesysError, OSError, KeyError,

@@ -81,7 +81,7 @@ def random_candidates(sim_node: dict, robot, n: int, seed: int, sigma: float) ->
 
 def spearman(a, b) -> float:
     """Spearman's rank correlation of two score lists."""
-    from scipy.stats import spearmanr
+    from scipy.stats import spearmanr  # heavy: only where the statistic is computed
 
     return float(spearmanr(np.asarray(a, float), np.asarray(b, float)).statistic)
 

@@ -13,10 +13,10 @@ __all__ = ["plot_episode", "plot_collisions_per_minute", "plot_prediction_error"
 
 
 def _plt():
-    import matplotlib
+    import matplotlib  # heavy: only when a figure is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # heavy: only when a figure is drawn
 
     return plt
 

@@ -55,7 +55,7 @@ GOAL_REDUCTION, GOAL_FALSE_ALARMS = 0.80, 1.0
 
 def control_runs(tracking_uri: str, target: str) -> list:
     """The ``stage=control`` runs of the experiment named ``target``, else of the sweep ``target`` (any experiment)."""
-    from mlflow.tracking import MlflowClient
+    from mlflow.tracking import MlflowClient  # heavy (seconds to import): only where MLflow is used
 
     client = MlflowClient(tracking_uri=tracking_uri)
     exp = client.get_experiment_by_name(target)
@@ -365,7 +365,7 @@ def control_report(target: str, tracking_uri: str = "sqlite:///runs/mlflow.db", 
     out_dir = Path(out_root) / target
     files = write_control_report(table, doc, episodes, out_dir, target)
     if log_to_mlflow:
-        from mlflow.tracking import MlflowClient
+        from mlflow.tracking import MlflowClient  # heavy (seconds to import): only where MLflow is used
 
         exp = MlflowClient(tracking_uri=uri).get_experiment(runs[0].info.experiment_id).name
         with Tracker(uri, exp).run(f"control-report-{target}", tags={"stage": "report", "report": "control",

@@ -19,7 +19,9 @@ import logging
 import os
 import random
 import re
+import tempfile
 import time
+import traceback
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterable, Mapping
@@ -136,7 +138,7 @@ class Run:
 
     def log_params(self, params: Mapping) -> None:
         if self.enabled:
-            from mlflow.entities import Param
+            from mlflow.entities import Param  # heavy (seconds to import): only where MLflow is used
 
             # MLflow allows [\w.\- /:] in a name: others (a glob's '*' in a config path) become '_'
             items = [Param(PARAM_NAME_BAD.sub("_", str(k))[:250], str(v)[:MAX_PARAM_LEN]) for k, v in params.items()]
@@ -155,7 +157,7 @@ class Run:
     def log_points(self, points: Iterable[tuple]) -> None:
         """Log (key, value, step) points in one ``log_batch`` call (MLflow splits it into its own batches)."""
         if self.enabled:
-            from mlflow.entities import Metric
+            from mlflow.entities import Metric  # heavy (seconds to import): only where MLflow is used
 
             now = int(time.time() * 1000)
             ms = [Metric(k, float(v), now, int(s)) for k, v, s in points]
@@ -166,7 +168,7 @@ class Run:
 
     def set_tags(self, tags: Mapping[str, str]) -> None:
         if self.enabled and tags:
-            from mlflow.entities import RunTag
+            from mlflow.entities import RunTag  # heavy (seconds to import): only where MLflow is used
 
             items = [RunTag(str(k), str(v)) for k, v in tags.items()]
             if self.batch:
@@ -226,7 +228,7 @@ class Tracker:
             if not lazy:
                 self._init_experiment()
             return
-        from mlflow.tracking import MlflowClient
+        from mlflow.tracking import MlflowClient  # heavy (seconds to import): only where MLflow is used
 
         with _store_lock(self.uri):
             self.client = MlflowClient(tracking_uri=self.uri)
@@ -314,9 +316,6 @@ class Tracker:
             # a crash leaves a FAILED run with its traceback; an interruption (SIGTERM, Ctrl-C) a KILLED one
             status = "KILLED" if isinstance(e, (KeyboardInterrupt, SystemExit)) else "FAILED"
             try:
-                import tempfile
-                import traceback
-
                 try:
                     handle.flush()  # what was logged before the failure, as an unbatched run would have it
                 except Exception as flush_error:  # (or the flush itself failed: what it kept is gone)

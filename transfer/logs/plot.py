@@ -49,7 +49,7 @@ def plot_log(table: pd.DataFrame, path: str | Path, title: str = "") -> Path:
     import matplotlib  # heavy (~1 s to import): only a plot pays it
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # heavy: only when a figure is drawn
 
     t = table["t"].to_numpy(float)
     signals = _columns(table, lambda f: f.dtype == "uint16")

@@ -27,7 +27,7 @@ def _store(uri: str):
     try:
         from mlflow.tracking._tracking_service.utils import _use_tracking_uri
     except ImportError:  # a private helper of MLflow: set and restore by hand where it is gone
-        import mlflow
+        import mlflow  # heavy (seconds to import): only where MLflow is used
 
         before = mlflow.get_tracking_uri()
         mlflow.set_tracking_uri(uri)
@@ -44,7 +44,7 @@ def runs_table(tracking_uri: str, target: str) -> pd.DataFrame:
     """The ``stage=real`` runs of experiment ``target``, or of sweep ``target``, one row per run: ``run_id``,
     ``status``, ``start_time``, the tags (``setting``, ``arm``, ``seed``, ``real_log``, ``sim_domain``,
     ``config_hash`` ...) as columns of their own name, and ``metrics.*`` / ``params.*`` columns."""
-    import mlflow
+    import mlflow  # heavy (seconds to import): only where MLflow is used
 
     with _store(tracking_uri):
         exp = mlflow.get_experiment_by_name(target)

@@ -112,10 +112,10 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
     "surrogate", for the answer's sentence; ``command``: how it was made, printed under ``ratios_per_log.png``);
     returns them.  ``doc["answer"]`` gets the answer (:mod:`transfer.report.answer`)."""
 
-    import matplotlib
+    import matplotlib  # heavy: only when a figure is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # heavy: only when a figure is drawn
 
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [out_dir / "report.csv", out_dir / "report.md", out_dir / "report.json"]
@@ -202,7 +202,7 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
                                    indent=1))
     curves = doc.get("curves", {})
     if curves:
-        from scipy import stats as st
+        from scipy import stats as st  # heavy: only where the statistic is computed
 
         fig, ax = plt.subplots(figsize=(9, 4.5))
         for key, (steps, Y) in sorted(curves.items()):

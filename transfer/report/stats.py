@@ -367,7 +367,7 @@ def ratios(sel: pd.DataFrame, keep_unpaired: bool = False) -> pd.DataFrame:
 def interval(values, level: float = 0.95, seed: int = 0) -> dict:
     """Mean over the units (logs) with a Student-t interval and a bootstrap percentile interval; ``n``.  With one
     unit the intervals are NaN; with identical values the bootstrap interval is the value itself."""
-    from scipy import stats
+    from scipy import stats  # heavy: only where the statistic is computed
 
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]

@@ -26,7 +26,7 @@ def load_adviser(uri: str, tracking_uri: str | None = None) -> Adviser:
     uri = str(uri)
     if uri.startswith(("runs:/", "models:/", "mlflow-artifacts:/", "file:")):
         import mlflow  # heavy (seconds to import): only a run that logs or fetches an adviser pays it
-        from mlflow.exceptions import MlflowException
+        from mlflow.exceptions import MlflowException  # heavy (seconds to import): only where MLflow is used
 
         try:
             if uri.startswith("models:/"):  # resolved with our own client: MLflow's models:/ repository reads the
@@ -108,7 +108,7 @@ def _register(run, name: str) -> str:
     from mlflow.exceptions import (
         MlflowException,  # heavy (seconds to import): only a run that logs or fetches an adviser pays it
     )
-    from mlflow.tracking import MlflowClient
+    from mlflow.tracking import MlflowClient  # heavy (seconds to import): only where MLflow is used
 
     client = MlflowClient(tracking_uri=run.tracker.uri, registry_uri=run.tracker.uri)
     try:
