@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 from transfer.control.reflex import ReflexDef, ReflexError
-from transfer.infra.tracking import sweep_tag
+from transfer.infra.tracking import search_all, sweep_tag
 
 __all__ = ["MatchedRate", "matched_rate", "reference_cell_label", "run_threshold"]
 
@@ -61,18 +61,6 @@ def run_threshold(run) -> float:
         return float("nan")
 
 
-def _search(client, filt: str) -> list:
-    ids = [e.experiment_id for e in client.search_experiments()]
-    runs, token = [], None
-    while ids:
-        page = client.search_runs(ids, filt, max_results=1000, page_token=token)
-        runs += list(page)
-        token = page.token
-        if not token:
-            break
-    return runs
-
-
 def matched_rate(tracker, rdef: ReflexDef, seed: int) -> MatchedRate:
     """The reference cell's firings per minute on ``seed`` (see the module docstring); ``tracker``: a
     :class:`transfer.infra.tracking.Tracker` on the store holding the sweep (any of its experiments)."""
@@ -87,7 +75,8 @@ def matched_rate(tracker, rdef: ReflexDef, seed: int) -> MatchedRate:
                           f"(tracking=sqlite) or give reflex.rate_per_min")
     filt = (f"tags.stage = 'control' and tags.`{sweep_tag(sweep)}` = '1' and tags.arm = '{rdef.match_arm}' "
             f"and tags.reflex_source = '{rdef.match_source}' and tags.seed = '{int(seed)}'")
-    found = _search(tracker.client, filt)
+    ids = [e.experiment_id for e in tracker.client.search_experiments()]
+    found = search_all(tracker.client, ids, filt) if ids else []
     runs = [r for r in found if r.data.tags.get("reflex", "none") != "none"
             and r.data.tags.get("reflex_kind", "threshold") == "threshold"]
     if rdef.match_threshold is not None:

@@ -42,7 +42,7 @@ import pandas as pd
 
 from gvf.evaluation import mean_ci
 from transfer.control.plots import plot_collisions_per_minute
-from transfer.infra.tracking import Tracker, resolve_uri, sweep_tag
+from transfer.infra.tracking import Tracker, resolve_uri, search_all, sweep_tag
 
 log = logging.getLogger(__name__)
 
@@ -64,13 +64,7 @@ def control_runs(tracking_uri: str, target: str) -> list:
     else:
         ids = [e.experiment_id for e in client.search_experiments()]
         filt = f"tags.stage = 'control' and tags.`{sweep_tag(target)}` = '1'"
-    runs, token = [], None
-    while True:
-        page = client.search_runs(ids, filt, max_results=1000, page_token=token)
-        runs += list(page)
-        token = page.token
-        if not token:
-            break
+    runs = search_all(client, ids, filt)
     if not runs:
         raise ValueError(f"control report: no stage=control runs in experiment or sweep '{target}' at {tracking_uri}")
     return runs

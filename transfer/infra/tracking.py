@@ -30,8 +30,8 @@ from transfer.infra.locks import locked
 
 log = logging.getLogger(__name__)
 
-__all__ = ["resolve_uri", "Tracker", "Run", "flatten", "sweep_tag", "sweep_filter", "tracker_from", "KIND_TAG",
-           "MODEL_TRAINING", "NOTE_TAG"]
+__all__ = ["resolve_uri", "Tracker", "Run", "flatten", "sweep_tag", "search_all", "sweep_filter", "tracker_from",
+           "KIND_TAG", "MODEL_TRAINING", "NOTE_TAG"]
 
 #: The experiment tag MLflow's UI reads for an experiment's kind, and its value for model training (MLflow >= 3.0;
 #: the 3.18 UI takes the kind from its GenAI / Model training switch or a ``workflowType`` URL parameter instead).
@@ -343,3 +343,15 @@ def tracker_from(settings, experiment: str, experiment_tags: Mapping[str, str] |
     set where the experiment has none of that name yet."""
     return Tracker(settings.uri, settings.experiment_name or experiment, settings.artifact_root,
                    enabled=settings.enabled, retries=settings.retries, experiment_tags=experiment_tags)
+
+
+def search_all(client, experiment_ids, filter_string: str) -> list:
+    """Every run of ``experiment_ids`` that ``filter_string`` matches, page after page (MLflow returns at most
+    ``max_results`` runs a call)."""
+    runs, token = [], None
+    while True:
+        page = client.search_runs(list(experiment_ids), filter_string, max_results=1000, page_token=token)
+        runs += list(page)
+        token = page.token
+        if not token:
+            return runs
