@@ -352,7 +352,7 @@ class PtyServer:
                 robot.tick()
                 self._queue_frame()
                 if robot.hangup:
-                    self._wait_read(1.0)
+                    self._wait_read(3.0)
                     self.stop_reason = f"hung up the port after {robot.counts['frames_sent']} frames (faults)"
                     return
                 next_tick = (now if fast else next_tick) + self.period
@@ -366,16 +366,27 @@ class PtyServer:
                 print("\r" + line if tty_ else line, end="" if tty_ else "\n", file=sys.stderr, flush=True)
                 next_status = now + status_every_s
 
-    def _wait_read(self, timeout_s: float) -> None:
+    def _wait_read(self, timeout_s: float, quiet_s: float = 0.2) -> None:
         """Until the client has read every byte written (or the timeout): closing the pty discards unread bytes,
-        so a hang-up right away would lose frames that were counted as sent."""
+        so a hang-up right away would lose frames that were counted as sent.
+
+        Bytes written to the master reach the slave's read queue through the kernel's flip buffer, pushed by a
+        worker thread: for a moment after the write, FIONREAD on the slave can say 0 with bytes still in flight
+        (seen on a loaded 2-core machine: the client got 119 of 120 frames).  So the queue must stay empty for
+        ``quiet_s``, not once."""
         t0 = time.monotonic()
         while self._out and time.monotonic() - t0 < timeout_s:
             select.select([], [self.master], [], 0.05)
             self._write()
+        empty_since = None
         while time.monotonic() - t0 < timeout_s:
             waiting = struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
-            if waiting == 0:
+            now = time.monotonic()
+            if waiting:
+                empty_since = None
+            elif empty_since is None:
+                empty_since = now
+            elif now - empty_since >= quiet_s:
                 return
             time.sleep(0.01)
 
