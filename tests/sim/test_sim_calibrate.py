@@ -23,6 +23,7 @@ from real_data import CLEMSON, needs_real_logs
 
 from sim.config import ConfigError, compose, load
 from sim.record import record
+from transfer.config import objective_node
 from transfer.calibrate import app as calibrate_app
 from transfer.sim2real import calibration as cal
 
@@ -279,6 +280,8 @@ def test_loo_calibration_never_reads_the_held_out_log_and_is_cached(tmp_path, mo
         watch["on"] = False
     with pytest.raises(ValueError, match="not among real_paths"):
         cal.calibrated_loo(_base_node(), paths[:1], held_out=paths[2], **kw)
+    with pytest.raises(ValueError, match=r"give the parameter ranges \(params\) and the scene search"):
+        cal.calibrated(_base_node(), paths[:1], **{**kw, "params": None})  # the library does not read conf/
     (name, tags), = tr.runs
     assert tags["stage"] == "calibrate" and tags["calibration_key"] == key3
     assert sorted(tags["real_log"].split(",")) == ["log1.csv", "log2.csv"]
@@ -364,6 +367,12 @@ def test_transfer_calibration_objective_reaches_sim_calibrate(compose, tmp_path,
         node, record = calibrate_sim(plan.sim, plan.calibration)
         obj = objectives.from_node(seen[-1][1]["objective"])
         assert obj.name == (objective or "statistics") == record.objective == record.tags()["calibration_objective"]
+        # what it fits and how it searches the scenes: conf/calibrate/lightbump.yaml's, read here as plain YAML
+        conf = yaml.safe_load((ROOT / "conf" / "calibrate" / "lightbump.yaml").read_text())
+        assert [(p.path, p.low, p.high) for p in seen[-1][1]["params"]] == [
+            (k, float(v[0]), float(v[1])) for k, v in conf["params"].items()]
+        assert (seen[-1][1]["scene_search"].grid, seen[-1][1]["scene_search"].refine) == (
+            conf["scene_search"]["grid"], conf["scene_search"]["refine"])
         names[objective] = (plan.sim_domain, node["domain"]["name"])
         if objective == "prediction":
             assert [q["name"] for q in obj.questions] == [q.name for q in cfg.transfer.questions]
@@ -371,7 +380,7 @@ def test_transfer_calibration_objective_reaches_sim_calibrate(compose, tmp_path,
             assert [s["name"] for s in obj.features["signals"]] == [s.name for s in cfg.transfer.features.signals]
             assert obj.session_s == cfg.transfer.sim_duration_s == 180.0  # the experiment's advisers' session
         else:
-            assert obj == objectives.from_node(cal.objective_node("statistics")) == cal.Objective()
+            assert obj == objectives.from_node(objective_node("statistics")) == cal.Objective()
     assert names["statistics"] == names[None] == ("nominal-calibrated-all", "nominal-calibrated-all")
     assert names["prediction"] == ("nominal-calibrated-all-prediction", "nominal-calibrated-all-prediction")
     cfg = compose("experiment=lightbump_transfer", "adviser=frozen", "transfer.calibration.mode=all",

@@ -16,6 +16,7 @@ from omegaconf import OmegaConf
 
 from sim.config import compose
 from sim.record import record
+from transfer.config import objective_node
 from transfer.sim2real import calibration as cal
 from transfer.sim2real.calibration import objectives
 
@@ -152,7 +153,7 @@ def test_prediction_is_the_experiments_zero_shot_nrmse(transfer_cfg, tmp_path):
     cfg = transfer_cfg
     plan = adviser_plan(cfg)
     inputs = transfer_inputs(cfg)
-    obj = objectives.from_node(cal.objective_node("prediction", **{**plan.calibration.prediction, "session_s": 6.0}))
+    obj = objectives.from_node(objective_node("prediction", **{**plan.calibration.prediction, "session_s": 6.0}))
     sim = record(_node(6.0, seed=3, wall=0.22))
     reals = [{"name": f"r{k}", "table": record(_node(5.0, seed=10 + k, wall=w))} for k, w in enumerate((0.2, 0.3))]
     target = obj.prepare(reals, _node(None))
@@ -190,7 +191,7 @@ def test_the_prediction_objective_ranks_robot_candidates_by_their_distance_to_th
     wall = cal.Param("arena.walls.0.distance", 0.18, 0.26)
     real = cal.apply_params(_node(20.0, seed=4, wall=0.22), [gain], [8000.0])
     logs = [{"name": "real", "table": record(real)}]
-    obj = objectives.from_node(cal.objective_node("prediction", **inputs))
+    obj = objectives.from_node(objective_node("prediction", **inputs))
     base = _node(obj.session_s, seed=0)
     target = obj.prepare(logs, base)
     scores = [_evaluate(base, [gain], np.array([gain.to_unit(g)]), [wall], cal.SceneSearch(grid=3, refine=0), target,

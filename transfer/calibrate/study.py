@@ -42,10 +42,10 @@ from omegaconf import OmegaConf
 
 from sim.config import compose, load
 from transfer.calibrate.app import experiment_inputs, objective_of, rewrite_list_args
-from transfer.config import adviser_plan
+from transfer.config import adviser_plan, objective_node
 from transfer.sim2real import calibrate_sim, run_variants
 from transfer.sim2real.calibration import objectives
-from transfer.sim2real.calibration.cache import calibrated, objective_node, read_logs
+from transfer.sim2real.calibration.cache import calibrated, read_logs
 from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.calibration.params import apply_params, nominal_value, parse_params, split_params
 from transfer.sim2real.calibration.scene import SceneSearch
@@ -254,13 +254,13 @@ def pipeline_calibrations(overrides: list[str], n_jobs: int = 2, out: Path | Non
             if key not in {k for k, _ in order}:
                 order.append((key, (sel, excl)))
     order.sort(key=lambda t: len(t[0]))  # the scoring calibrations (one log left out) first
-    inputs = (cp.prediction or {}) if cp.objective == "prediction" else {}
     for names, (_, excl) in order:
         pool = [Path(p) for p in cp.logs if Path(p).name not in names]
         t0 = time.perf_counter()
         node, key, cached = calibrated(plan.sim, pool, mapping=cp.mapping, budget=int(cp.budget), seed=int(cp.seed),
                                        cache_dir=Path(cp.cache_dir), n_jobs=n_jobs, max_s=cp.max_s,
-                                       objective=objective_node(cp.objective, **inputs), engine=engine, progress=True)
+                                       objective=cp.objective_node, params=cp.params, scene_search=cp.scene_search,
+                                       engine=engine, progress=True)
         _, record = calibrate_sim(plan.sim, cp, excl)  # what the pipeline asks for: the same key, found cached
         if record.key != key:
             raise RuntimeError(f"transfer.calibrate.study calibrations: the pipeline's key {record.key} differs from "

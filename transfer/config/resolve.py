@@ -10,9 +10,12 @@ from irobot.paths import conf_dir
 from transfer.sim2real import AdviserPlan, CalibrationPlan, TransferInputs
 from transfer.sim2real.arms import get_arm
 from transfer.sim2real.bank import BankPlan, Combine, hypotheses, named_groups
+from transfer.sim2real.calibration import objectives
+from transfer.sim2real.calibration.params import parse_params
+from transfer.sim2real.calibration.scene import SceneSearch
 from transfer.sim2real.sessions import check_variation
 
-__all__ = ["transfer_inputs", "adviser_plan", "bank_named_nodes"]
+__all__ = ["transfer_inputs", "adviser_plan", "bank_named_nodes", "calibration_defaults", "objective_node"]
 
 
 def transfer_inputs(cfg):
@@ -37,6 +40,32 @@ def bank_named_nodes(hyps) -> dict:
             raise ValueError(f"adviser.bank: no {group} '{name}' ({f} not found)")
         out[f"{group}/{name}"] = OmegaConf.to_container(OmegaConf.load(f), resolve=True)
     return out
+
+
+def calibration_defaults(setting: str = "lightbump") -> dict:
+    """What ``conf/calibrate/<setting>.yaml`` says the calibration fits and how it searches each log's scene:
+    ``{"params": [Param, ...], "scene_search": SceneSearch}`` (the ``transfer.calibration`` pipeline uses these;
+    ``python -m transfer.calibrate`` composes the same file with Hydra)."""
+
+    f = conf_dir() / "calibrate" / f"{setting}.yaml"
+    if not f.is_file():
+        raise ValueError(f"calibrate: no setting '{setting}' ({f} not found)")
+    node = OmegaConf.to_container(OmegaConf.load(f), resolve=True)
+    if "params" not in node:
+        raise ValueError(f"{f}: no `params` (the parameter ranges the calibration fits)")
+    return {"params": parse_params(node["params"]), "scene_search": SceneSearch.from_node(node.get("scene_search"))}
+
+
+def objective_node(name: str = objectives.DEFAULT, **settings) -> dict:
+    """A complete ``calibrate.objective`` node: ``conf/calibrate/objective/<name>.yaml`` with ``settings`` on top (a
+    setting given as None keeps the file's)."""
+
+    objectives.get(name)  # a clear error for an unknown name
+    f = conf_dir() / "calibrate" / "objective" / f"{name}.yaml"
+    node = (OmegaConf.to_container(OmegaConf.load(f), resolve=True) or {}) if f.is_file() else {}
+    node.update({k: v for k, v in settings.items() if v is not None})
+    node["name"] = name
+    return node
 
 
 def adviser_plan(cfg, arm=None):
@@ -88,6 +117,11 @@ def adviser_plan(cfg, arm=None):
                                               "session_s": float(T.sim_duration_s)})
     if n and not A.uri:
         calibration.check()
+    if calibration.mode != "none":  # what the calibration fits and scores with (conf/calibrate/), resolved here
+        defaults = calibration_defaults()
+        calibration.params, calibration.scene_search = defaults["params"], defaults["scene_search"]
+        calibration.objective_node = objective_node(
+            calibration.objective, **((calibration.prediction or {}) if calibration.objective == "prediction" else {}))
     if domain_name and calibration.mode != "none":
         domain_name = f"{domain_name}-{calibration.label()}"
     uris = [u.strip() for u in str(A.uri).split(",")] if A.uri else []

@@ -22,7 +22,8 @@ class CalibrationPlan:
     """``transfer.calibration`` resolved: the mode, the pool of real logs, the search's budget/seed/parallelism, the
     pool's CSV mapping (None for self-describing formats), the cache folder, whether to run nested selection runs, and
     the objective (with the ``prediction`` objective's inputs: ``questions``, ``features``, ``learner``,
-    ``feature_defaults``, ``eps_tail`` as plain values)."""
+    ``feature_defaults``, ``eps_tail`` as plain values), and, resolved from ``conf/calibrate/``, what it fits
+    (``params``, ``scene_search``) and the complete ``objective_node``."""
 
     mode: str = "none"
     logs: List[Path] = field(default_factory=list)
@@ -35,6 +36,11 @@ class CalibrationPlan:
     nested: bool = False
     objective: str = "statistics"
     prediction: Optional[dict] = None
+    # resolved from conf/calibrate/ by transfer.config.adviser_plan when mode != none: the parameter ranges
+    # (transfer.sim2real.calibration.Param), the per-log scene search and the complete objective node
+    params: Optional[list] = None
+    scene_search: Optional[object] = None
+    objective_node: Optional[dict] = None
 
     def label(self) -> str:
         """What the calibration adds to the simulator domain's name: ``calibrated-<mode>`` (``-prediction`` for that

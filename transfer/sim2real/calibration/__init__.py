@@ -30,8 +30,8 @@ The package, by concern (every name below is also importable from ``transfer.sim
   local workers or submitit jobs (this machine's subprocesses, or a SLURM job array per generation).
 * :mod:`.checkpoint` -- the search's state after each generation on disk (atomic), so a killed search resumes.
 * :mod:`.cache` -- no test leakage: :func:`calibrated` (on exactly the given logs, cached by their content),
-  :func:`calibrated_loo`, :func:`calibration_key`, :data:`CAL_VERSION`, :func:`read_logs`, :func:`file_sha256`,
-  :func:`objective_node`, :func:`checkpoint_path`.
+  :func:`calibrated_loo`, :func:`calibration_key`, :data:`CAL_VERSION`, :func:`read_logs`, :func:`file_sha256`, :func:`checkpoint_path`
+  (``transfer.config`` resolves the ranges, scene search and objective from ``conf/calibrate/``).
 * :mod:`.domain_file` (:func:`write_domain`), :mod:`.plot` (:func:`overlay_plot`), :mod:`.tracking`
   (:func:`log_to_tracker`): the outputs.
 * :mod:`.app` -- :func:`run_app`, :func:`rewrite_list_args`, :func:`main`; ``__main__`` runs :func:`main`.
@@ -45,7 +45,6 @@ from transfer.sim2real.calibration.cache import (
            calibration_key,
            checkpoint_path,
            file_sha256,
-           objective_node,
            read_logs,
 )
 from transfer.sim2real.calibration.domain_file import write_domain
@@ -68,6 +67,6 @@ from transfer.sim2real.calibration.tracking import log_to_tracker
 __all__ = ["Param", "parse_params", "split_params", "nominal_value", "apply_params", "SceneSearch", "profile",
            "Objective", "Prediction", "features", "discrepancy", "robot_geometry", "spin_period", "simulate",
            "CalibrationResult", "calibrate", "evaluate_on", "read_logs", "file_sha256", "calibrated", "calibrated_loo",
-           "calibration_key", "objective_node", "checkpoint_path", "Engine", "write_domain", "overlay_plot", "log_to_tracker",
+           "calibration_key", "checkpoint_path", "Engine", "write_domain", "overlay_plot", "log_to_tracker",
            "CAL_VERSION", "CalibrationPlan", "CalibrationRecord", "calibrate_sim", "calibration_variants", "MODES",
            "OBJECTIVES"]

@@ -4,8 +4,9 @@
 sorted sha256 of those logs, the parameter ranges, budget, seed, objective, scene search and the nominal sim config
 (file lock + atomic rename, as :mod:`transfer.sim2real.simcache`); :func:`calibrated_loo` is the leave-one-log-out form: the
 domain for scoring log k is calibrated on the other logs, and log k is never opened.  :func:`read_logs` is the one
-place the calibration reads real logs.  :func:`objective_node` is an objective's settings as
-``conf/calibrate/objective/<name>.yaml`` has them, with the caller's on top.
+place the calibration reads real logs.  Nothing here reads ``conf/``: the parameter ranges, the scene search and
+the objective's settings come from the caller (``transfer.config.calibration_defaults`` / ``objective_node`` resolve
+them from ``conf/calibrate/``).
 """
 from __future__ import annotations
 
@@ -17,11 +18,8 @@ import os
 from pathlib import Path
 from typing import Sequence
 
-import yaml
-
 import irobot.logs as tlogs
 from irobot.provenance import content_hash as file_sha256  # the sha256 of a file
-from sim.config import CONF_DIR
 from transfer.infra.locks import locked
 from transfer.sim2real.calibration import objectives
 from transfer.sim2real.calibration.domain_file import _plain
@@ -35,7 +33,7 @@ from transfer.sim2real.calibration.tracking import log_to_tracker
 log = logging.getLogger(__name__)
 
 __all__ = ["CAL_VERSION", "read_logs", "file_sha256", "calibration_key", "calibrated", "calibrated_loo",
-           "objective_node", "checkpoint_path"]
+           "checkpoint_path"]
 
 # bump when the objective or the search changes meaning (invalidates cached calibrations).  2: the robot is fitted
 # jointly and each log's scene profiled out per candidate; the budget counts robot candidates; the prediction objective
@@ -87,10 +85,11 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
     ``domain.scene``), so the session variation composes with it.  The calibration is cached as
     ``<cache_dir>/calib-<key>.json`` (fitted values, the calibrated node, the result summary) under a file lock, so
     parallel jobs asking for the same calibration compute it once (:func:`calibration_key`: the logs' sorted sha256,
-    ranges, budget, seed, objective, scene search, nominal sim config).  ``params`` default to
-    ``conf/calibrate/lightbump.yaml`` (its ``scene_search`` too); ``objective``: an objective, or a
-    ``calibrate.objective`` node (``name`` picks it, the rest are its settings on top of
-    ``conf/calibrate/objective/<name>.yaml``; default ``statistics``); ``mapping``: the real logs' layout (a
+    ranges, budget, seed, objective, scene search, nominal sim config).  ``params`` (a ``calibrate.params`` node or
+    parsed :class:`Param` s) and ``scene_search`` are required: ``transfer.config.calibration_defaults()`` gives
+    ``conf/calibrate/lightbump.yaml``'s; ``objective``: an objective, or a complete ``calibrate.objective`` node
+    (``name`` picks it, the rest are its settings: ``transfer.config.objective_node`` resolves one from
+    ``conf/calibrate/objective/<name>.yaml``); None is ``statistics`` with its defaults; ``mapping``: the real logs' layout (a
     ``conf/real/*`` mapping dict, or None for built-in formats); ``tracker`` (a :class:`transfer.infra.tracking.Tracker`):
     when the calibration is computed, log it as a ``stage=calibrate`` run with the curve, the fitted parameters and
     the overlay figure.  ``engine`` (a ``calibrate.engine`` node or an
@@ -99,12 +98,13 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
     each generation to ``<cache_dir>/calib-<key>.ckpt.pkl`` (:func:`checkpoint_path`); a calibration killed before
     it finished resumes from there when asked for again, and the checkpoint is removed once the result is cached."""
 
-    prm = _default_params() if params is None else (parse_params(params) if isinstance(params, dict)
-                                                     else list(params))
+    if params is None or scene_search is None:
+        raise ValueError("calibrated: give the parameter ranges (params) and the scene search (scene_search): "
+                         "transfer.config.calibration_defaults() has conf/calibrate/lightbump.yaml's")
+    prm = parse_params(params) if isinstance(params, dict) else list(params)
     obj = objective if isinstance(objective, tuple(objectives.OBJECTIVES.values())) else objectives.from_node(
-        objective_node(**dict(objective or {})))
-    search = scene_search if isinstance(scene_search, SceneSearch) else SceneSearch.from_node(
-        scene_search if scene_search is not None else _conf_node("lightbump").get("scene_search"))
+        dict(objective or {"name": objectives.DEFAULT}))
+    search = scene_search if isinstance(scene_search, SceneSearch) else SceneSearch.from_node(scene_search)
     paths = [Path(p) for p in real_paths]
     hashes = [file_sha256(p) for p in paths]
     key = calibration_key(hashes, prm, budget, seed, sim_node, obj,
@@ -155,24 +155,3 @@ def calibrated_loo(sim_node: dict, real_paths: Sequence[Path | str], held_out: P
     if not rest:
         raise ValueError("calibrated_loo: no logs left to calibrate on")
     return calibrated(sim_node, rest, **kwargs)
-
-
-def _conf_node(name: str) -> dict:
-
-    return yaml.safe_load((CONF_DIR / "calibrate" / f"{name}.yaml").read_text())
-
-
-def _default_params() -> list[Param]:
-    return parse_params(_conf_node("lightbump")["params"])
-
-
-def objective_node(name: str = objectives.DEFAULT, **settings) -> dict:
-    """A ``calibrate.objective`` node: ``conf/calibrate/objective/<name>.yaml`` with ``settings`` on top (a setting
-    given as None keeps the file's)."""
-
-    objectives.get(name)  # a clear error for an unknown name
-    f = CONF_DIR / "calibrate" / "objective" / f"{name}.yaml"
-    node = (yaml.safe_load(f.read_text()) or {}) if f.is_file() else {}
-    node.update({k: v for k, v in settings.items() if v is not None})
-    node["name"] = name
-    return node

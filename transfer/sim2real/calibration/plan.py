@@ -82,11 +82,13 @@ def calibrate_sim(node: dict, plan: CalibrationPlan, exclude: Sequence[Path] = (
     if not rest:
         raise ValueError(f"transfer.calibration.logs: no logs left to calibrate on once "
                          f"{[Path(x).name for x in exclude]} are left out (the pool has {len(plan.logs)})")
-    inputs = (plan.prediction or {}) if plan.objective == "prediction" else {}
-    objective = cache.objective_node(plan.objective, **inputs)
+    if plan.params is None or plan.scene_search is None or plan.objective_node is None:
+        raise ValueError("calibrate_sim: the plan has no params / scene_search / objective_node (build it with "
+                         "transfer.config.adviser_plan, which resolves them from conf/calibrate/)")
     out, key, cached = cache.calibrated(node, rest, mapping=plan.mapping, budget=int(plan.budget), seed=int(plan.seed),
                                       cache_dir=Path(plan.cache_dir), n_jobs=int(plan.n_jobs), max_s=plan.max_s,
-                                      tracker=tracker, tags=tags, objective=objective)
+                                      tracker=tracker, tags=tags, objective=plan.objective_node, params=plan.params,
+                                      scene_search=plan.scene_search)
     out["domain"]["name"] = f"{node['domain'].get('name', '')}-{plan.label()}"
     log.info("sim calibrated (%s on %s, objective %s, key %s, %s)", plan.mode, [p.name for p in rest], plan.objective,
              key, "cached" if cached else "computed")
