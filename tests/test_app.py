@@ -51,7 +51,8 @@ def test_bad_timescale_stops_before_learning(compose, tmp_path):
     assert not (tmp_path / "summary.json").exists()
 
 
-@pytest.mark.parametrize("launcher", ["basic", "joblib"])
+@pytest.mark.parametrize("launcher", [pytest.param("basic", marks=pytest.mark.slow),  # 17 s; make run uses joblib
+                                      "joblib"])
 def test_multirun_sweep(launcher, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "transfer.app", "-m", "experiment=pulses_stochastic", "seed=0,1",

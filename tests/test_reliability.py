@@ -8,8 +8,10 @@ import time
 from conftest import ROOT
 from mlflow.tracking import MlflowClient
 from test_scaleout import PY, _sweep
+import pytest
 
 
+@pytest.mark.slow  # 87 s: a whole sweep twice; the resume logic is covered by tests/test_resume.py
 def test_a_crashing_job_fails_alone_and_resume_completes_the_sweep(tmp_path):
     uri = f"sqlite:///{tmp_path}/m.db"
     # the job with alpha = 1e6 diverges: its run ends FAILED with the traceback; the other job finishes
@@ -31,6 +33,7 @@ def test_a_crashing_job_fails_alone_and_resume_completes_the_sweep(tmp_path):
     assert len(c.search_runs([eid], "attributes.status = 'FINISHED'")) == 3  # resume=false forces
 
 
+@pytest.mark.slow  # 15 s: a job subprocess killed mid-run
 def test_sigterm_leaves_the_run_killed(tmp_path):
     uri = f"sqlite:///{tmp_path}/m.db"
     cmd = [PY, "-m", "transfer.app", "experiment=pulses_stochastic", "pulses.steps=3000000", "progress=false",

@@ -117,6 +117,7 @@ def mlflow_server(tmp_path):
         proc.kill()
 
 
+@pytest.mark.slow  # 50 s + a server: scale-out end to end
 def test_four_parallel_jobs_against_a_tracking_server(mlflow_server, tmp_path):
     _sweep(tmp_path, mlflow_server, "tracking=server", "hydra.launcher.n_jobs=4")
     runs, points = _count(mlflow_server, 4)
@@ -124,6 +125,7 @@ def test_four_parallel_jobs_against_a_tracking_server(mlflow_server, tmp_path):
     _content(mlflow_server, tmp_path / "sweep", 4)
 
 
+@pytest.mark.slow  # 40 s: scale-out end to end (make run runs parallel jobs on sqlite)
 def test_four_parallel_jobs_on_the_embedded_sqlite_store(tmp_path):
     uri = f"sqlite:///{tmp_path}/m.db"
     _sweep(tmp_path, uri, "hydra.launcher.n_jobs=4")
@@ -131,6 +133,7 @@ def test_four_parallel_jobs_on_the_embedded_sqlite_store(tmp_path):
     _content(uri, tmp_path / "sweep", 4)
 
 
+@pytest.mark.slow  # 28 s: the submitit launcher end to end
 def test_submitit_local_sweep(tmp_path):
     uri = f"sqlite:///{tmp_path}/m.db"
     _sweep(tmp_path, uri, launcher="submitit_local", seeds="0,1")

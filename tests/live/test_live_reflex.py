@@ -56,6 +56,7 @@ def reflex_cfg(live_cfg, tmp_path, handmade_adviser):
     return _cfg
 
 
+@pytest.mark.slow  # 31 s: a realtime session and its replay
 def test_live_reflex_reaches_the_robot_and_replays_to_the_same_decisions(virtual_create, reflex_cfg):
     vc = virtual_create("realtime=true", "arena=box_room", "seed=3")
     cfg = reflex_cfg(f"port={vc.port}", "duration_s=9", "sim.behaviour.p_turn=0")  # straight at the wall 1.25 m ahead

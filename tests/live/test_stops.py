@@ -109,6 +109,7 @@ def test_a_bump_stops_the_robot_within_a_frame_period_however_far_behind_learnin
     np.testing.assert_allclose(live[[f"pred/{n}" for n in names]].to_numpy(), Y, rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow  # 14 s: a realtime session killed twice
 def test_sigterm_during_the_clean_up_is_deferred_until_everything_is_saved(virtual_create, tmp_path, live_root, env):
     """SIGTERM while the session drains the port after ``duration_s``: the stop, the drain, the saving all happen;
     then it ends 143 / KILLED, saying what happened."""

@@ -26,6 +26,7 @@ sys.path.insert(0, str(HERE))
 from test_sim_calibrate import FAST, _base_node, _params, _synthetic_log  # noqa: E402
 
 
+@pytest.mark.slow  # 18 s: submitit subprocesses for every generation
 def test_submitit_local_executor_gives_the_in_process_result(tmp_path):
     log = _synthetic_log(tmp_path / "real.csv", 4.0)
     logs = cal.read_logs([log])

@@ -122,6 +122,7 @@ def test_a_checkpoint_of_another_calibration_or_a_damaged_one_is_refused(tmp_pat
         cal.calibrate(_base_node(), logs, _params(), cal.Objective(), seed=0, **kw)
 
 
+@pytest.mark.slow  # 31 s: the app end to end; the resume itself is tested in-process above
 def test_the_app_checkpoints_by_the_calibration_key_resumes_and_removes_it_when_done(tmp_path, monkeypatch, capsys):
     """``python -m transfer.calibrate`` stopped by an error after generation 1 leaves its checkpoint under
     ``checkpoint_dir``, keyed by the calibration; the same command resumes from it, gives the uninterrupted run's
