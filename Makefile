@@ -119,6 +119,7 @@ mlflow-server: install
 
 bench: install
 	$(PY) benchmarks/horde.py --json runs/bench_horde.json
+	$(PY) benchmarks/adviser.py --json runs/bench_adviser.json
 	$(PY) benchmarks/autostep.py --json runs/bench_autostep.json
 	$(PY) benchmarks/gtd.py --json runs/bench_gtd.json
 	$(PY) benchmarks/sim.py --json runs/bench_sim.json

@@ -30,7 +30,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from gvf.features import FeatureSpec, SignalRange
-from gvf.learners import gamma_from_steps, make_learner
+from gvf.learners import Horde, gamma_from_steps, make_learner
 from gvf.mixture import Hedge
 
 __all__ = ["FeatureSignal", "FeaturesDef", "GroupDef", "LayerDef", "LearnerDef", "MixtureDef", "TopologyError",
@@ -494,7 +494,7 @@ class Topology:
             raise ValueError(f"Topology.run: every must be >= 1, got {every}")
         hordes = hordes if hordes is not None else self.build_hordes()
         columns = {n: np.asarray(table[n], dtype=np.float64) for n in self.used_signals()}
-        loop = OnlineRun(self, hordes, table=columns)
+        loop = OnlineRun(self, hordes, table=columns, streams=callback is None)
         Y = np.zeros((T, len(self.gvfs)))
         it = range(T)
         if progress:
@@ -520,10 +520,15 @@ class OnlineRun:
     the layers before it.  Layers with alpha = 0 (frozen advisers) only predict.
 
     ``table`` (used by :meth:`Topology.run`): the whole log as arrays; then ``values`` is ignored and layers fed only
-    by recorded signals read rows encoded ahead in chunks.
+    by recorded signals read rows encoded ahead in chunks.  With ``streams`` too, such a layer whose cumulants are
+    recorded and whose learner is an on-policy :class:`gvf.learners.Horde` without a prior learns (or, frozen,
+    predicts) a whole chunk in one call (:meth:`gvf.learners.Horde.learn_stream`: the same steps in a numba kernel)
+    when the loop reaches it, and the loop reads its y_t from there: nothing that layer computes depends on a later
+    layer, so the order of its updates is unchanged.
     """
 
-    def __init__(self, topology: Topology, hordes: list, table: Optional[Mapping[str, np.ndarray]] = None):
+    def __init__(self, topology: Topology, hordes: list, table: Optional[Mapping[str, np.ndarray]] = None,
+                 streams: bool = False):
         self.topology = topo = topology
         if len(hordes) != len(topo.layers):
             raise TopologyError(f"topology: {len(hordes)} learners for {len(topo.layers)} layers")
@@ -564,6 +569,11 @@ class OnlineRun:
                                     np.ones(len(next(iter(table.values())))) for n in cols], axis=1)
                           for cols in self._rho_cols]
         self._table = table
+        # layers learned a chunk at a time (see the class docstring); _chunk[li] = (first step, end, Y of the chunk)
+        self._stream = [streams and type(h) is Horde and self._rows[li] is not None and self._cum_rows[li] is not None
+                        and self._rho_cols[li] is None and not topo.layers[li].prior
+                        for li, h in enumerate(hordes)]
+        self._chunk = [None] * len(topo.layers)
         self._x = [None] * len(topo.layers)
         self.y = np.zeros(len(topo.names))
         # priors (LayerDef.prior): indices of the prior outputs, their weights w, traces e_w and last values a_{t-1}
@@ -621,6 +631,18 @@ class OnlineRun:
                 if self.t % self._mix_every[li] == 0:
                     self._mix_log[li][0].append(self.t)
                     self._mix_log[li][1].append(h.weights.copy())
+                continue
+            if self._stream[li]:
+                x = self._rows[li][self.t]
+                ch = self._chunk[li]
+                if ch is None or not ch[0] <= self.t < ch[1]:
+                    rows = self._rows[li]  # its chunk holding step t is encoded: steps rows.a .. rows.b - 1
+                    R = rows.rows[self.t - rows.a:]
+                    Y = h.predict_rows(R) if self._frozen[li] else h.learn_stream(
+                        R, self._cum_rows[li][self.t:rows.b], prev=self._x[li] if self.t > 0 else None)
+                    ch = self._chunk[li] = (self.t, rows.b, Y)
+                y[self._members[li]] = ch[2][self.t - ch[0]]
+                self._x[li] = x
                 continue
             if self._rows[li] is not None:
                 x = self._rows[li][self.t]

@@ -255,3 +255,54 @@ def test_reset_traces_starts_a_new_stream(trace):
     gap = np.abs(np.array(d_no) - np.array(d_fresh))
     assert gap[:, 1:].max() > 1e-3, gap[:, 1:].max()  # the GVFs with traces (rho > 0)
     assert np.abs(no_reset.weights - fresh.weights)[1:].max() > 1e-3
+
+
+# ------------------------------------------------------------------------- many steps at once (Horde.learn_stream)
+@pytest.mark.parametrize("trace", TRACES)
+@pytest.mark.parametrize("form", FORMS)
+def test_learn_stream_equals_the_plain_loop_in_chunks(trace, form):
+    """learn_stream over a stream cut into chunks (each continuing from the last row of the one before) against
+    PlainHorde (dense traces, one GVF at a time) stepped in a loop: every prediction and the final weights.
+    The groups cover rho = 0, a shared trace and a long memory that moves the epoch (rho = 0.2 crosses 1e-4)."""
+    rng = np.random.default_rng(7 + TRACES.index(trace) * 3 + FORMS.index(form))
+    nf, T, k = 50, 1800, 6
+    gamma = np.array([0.0, 0.5, 0.5, 0.9, 0.99, 0.2])
+    lam = np.array([0.9, 0.9, 0.9, 0.0, 1.0, 1.0])
+    alpha = rng.uniform(0.02, 0.15, size=gamma.size)
+    alpha[2] = alpha[1]
+    rows = np.stack([np.sort(rng.choice(nf, size=k, replace=False)) for _ in range(T)])
+    C = rng.normal(size=(T, gamma.size))
+    h = Horde(nf, gamma, lam, alpha, trace=trace, form=form)
+    ref = PlainHorde(nf, gamma, lam, alpha, trace=trace, form=form)
+    expect = np.empty((T, gamma.size))
+    expect[0] = ref.predict(rows[0])
+    for t in range(1, T):
+        ref.update(rows[t - 1], rows[t], C[t])
+        expect[t] = ref.predict(rows[t])
+    cuts = [0, 1, 700, 701, 1500, T]
+    got = [h.learn_stream(rows[a:b], C[a:b], prev=None if a == 0 else rows[a - 1]) for a, b in zip(cuts, cuts[1:])]
+    np.testing.assert_allclose(np.concatenate(got), expect, rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(h.weights, ref.weights, rtol=1e-9, atol=1e-10)
+    assert h.t == T - 1
+    np.testing.assert_allclose(h.predict_rows(rows[-50:]), np.stack([ref.predict(r) for r in rows[-50:]]),
+                               rtol=1e-9, atol=1e-10)
+
+
+def test_learn_stream_float32_and_divergence_as_the_loop():
+    rng = np.random.default_rng(3)
+    rows = np.stack([rng.choice(30, size=4, replace=False) for _ in range(400)])
+    C = rng.normal(size=(400, 2))
+    a, b = (Horde(30, np.array([0.5, 0.9]), 0.8, 0.1, dtype=np.float32) for _ in range(2))
+    Y = a.learn_stream(rows, C)
+    b.predict(rows[0])
+    loop = np.stack([b.predict(rows[0])] + [(b.update(rows[t - 1], rows[t], C[t]), b.predict(rows[t]))[1]
+                                             for t in range(1, 400)])
+    np.testing.assert_allclose(Y, loop, rtol=1e-5, atol=1e-6)
+    h = Horde(3, np.array([0.5, 0.9]), lam=0.9, alpha=50.0, names=["calm", "wild"])
+    act = np.array([[0, 1], [1, 2]] * 5000)
+    with pytest.raises(DivergenceError, match=r"GVF '(calm|wild)' diverged at step \d+"):
+        h.learn_stream(act, np.tile([1e30, 1e300], (len(act), 1)))
+    with pytest.raises(ValueError, match=r"rows\[1\] repeats active feature index 2"):
+        Horde(5, np.array([0.5])).learn_stream(np.array([[0, 1], [2, 2]]), np.zeros((2, 1)))
+    with pytest.raises(IndexError, match=r"outside \[0, 5\)"):
+        Horde(5, np.array([0.5])).learn_stream(np.array([[0, 5]]), np.zeros((1, 1)))

@@ -196,3 +196,31 @@ def test_prior_must_name_one_earlier_output_per_gvf():
     layers[1].prior = ["p1_4", "top_4"]
     with pytest.raises(TopologyError, match="'top_4' is not an output of an earlier layer"):
         Topology(layers, recorded=list(RANGES), signal_ranges=RANGES)
+
+
+@pytest.mark.parametrize("trace", ["accumulating", "replacing"])
+def test_a_layer_learned_a_chunk_at_a_time_equals_the_step_by_step_loop(trace):
+    """Topology.run learns the layers fed by recorded signals a chunk at a time (Horde.learn_stream) and predicts a
+    frozen one the same way; with a callback it steps them one by one.  Over 9,000 steps (three 4,096-step chunks,
+    features with history), a frozen pre-trained layer, a learning one, and a layer on their outputs: the same
+    predictions and weights."""
+    rng = np.random.default_rng(5)
+    table = _pulses(9000)
+    table["s3"] = table["s3"] + rng.normal(0, 0.1, 9000)
+    layers = _layers()
+    layers[0].features.history = 2
+    learner = LearnerDef(trace=trace, lam=0.8, alpha=0.1)
+    runs = []
+    for callback in (None, lambda t: None):
+        topo = Topology(layers, recorded=list(RANGES), signal_ranges=RANGES, learner=learner)
+        hordes = topo.build_hordes()
+        frozen = Horde(hordes[1].n_features, hordes[1].gamma, 0.8, 0.0, trace=trace)
+        frozen.weights = np.random.default_rng(1).uniform(0, 1, (1, hordes[1].n_features))
+        hordes[1] = frozen
+        runs.append(topo.run(table, hordes=hordes, callback=callback, every=1000))
+    fast, loop = runs
+    assert np.ptp(fast.predictions[:, 1]) > 0.5  # the layer does learn
+    np.testing.assert_allclose(fast.predictions, loop.predictions, rtol=1e-10, atol=1e-12)
+    for a, b in zip(fast.hordes, loop.hordes):
+        np.testing.assert_allclose(a.weights, b.weights, rtol=1e-10, atol=1e-12)
+        assert a.t == b.t

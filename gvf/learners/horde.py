@@ -54,7 +54,7 @@ from gvf.learners.checks import (
     check_finite,
     check_hyperparameters,
 )
-from gvf.learners.kernels import add_outer, rows_add, rows_add_outer, rows_sum
+from gvf.learners.kernels import add_outer, group_predict, group_stream, rows_add, rows_add_outer, rows_sum
 
 __all__ = ["Horde", "DivergenceError", "TRACES", "FORMS"]
 
@@ -226,6 +226,82 @@ class Horde:
         return delta
 
     # ------------------------------------------------------------------------------------------------------------
+    def learn_stream(self, rows, cumulants, prev=None) -> np.ndarray:
+        """Many steps at once: the same as, in a Python loop (``y_0 = predict(rows[0])`` when ``prev`` is None),
+
+            for t in range(0 if prev is not None else 1, T):
+                update(rows[t - 1] if t else prev, rows[t], cumulants[t]);  Y[t] = predict(rows[t])
+
+        -- the same updates in the same order (one numba kernel per trace group, ``kernels.group_stream``), so up to
+        the order of a few floating-point sums.  ``rows`` (T, k): active features per step (distinct indices per row);
+        ``cumulants`` (T, n_gvf): c_t; ``prev``: the last row of the stream so far (the first transition is
+        prev -> rows[0]).  Returns Y (T, n_gvf).  Dutch traces (``true_online``) take the Python loop.  A divergence
+        raises the loop's :class:`DivergenceError` at the step it happens (the steps are then repeated one by one
+        from the state before the call)."""
+        R = np.ascontiguousarray(rows, dtype=np.int64)
+        C = np.ascontiguousarray(cumulants, dtype=np.float64)
+        T = R.shape[0] if R.ndim == 2 else 0
+        if R.ndim != 2 or C.shape != (T, self.n_gvf):
+            raise ValueError(f"Horde.learn_stream: rows must be (T, k) and cumulants (T, {self.n_gvf}), got "
+                             f"{np.shape(rows)} and {np.shape(cumulants)}")
+        P0 = None if prev is None else self._check_active(np.asarray(prev, dtype=np.int64), "prev")
+        Y = np.empty((T, self.n_gvf))
+        if T == 0:
+            return Y
+        self._check_rows(R)
+        if self.trace == "true_online":
+            return self._loop_stream(R, C, P0, Y)
+        saved = [(g.W.copy(), g.a.copy(), g.P.copy(), g.scale) for g in self._groups]
+        bad = -1
+        for g in self._groups:
+            Yg = np.empty((T, len(g.members)))
+            g.scale, b = group_stream(g.W, g.a, g.P, g.scale, g.rho, g.limit, g.gamma, g.beta, g.m,
+                                      self.trace == "replacing", R, np.ascontiguousarray(C[:, g.members]),
+                                      P0 if P0 is not None else R[0], P0 is not None, Yg)
+            Y[:, g.members] = Yg
+            if b >= 0:
+                bad = b
+                break
+        if bad >= 0:  # the loop raises the error at its step (or, if its sums stay finite, gives the result)
+            for g, (W, a, P, sc) in zip(self._groups, saved):
+                g.W[...], g.a[...], g.P[...], g.scale = W, a, P, sc
+            return self._loop_stream(R, C, P0, Y)
+        self.t += T if P0 is not None else T - 1
+        return Y
+
+    def _loop_stream(self, R, C, P0, Y) -> np.ndarray:
+        if P0 is None:
+            Y[0] = self.predict(R[0])
+        for t in range(0 if P0 is not None else 1, R.shape[0]):
+            self.update(R[t - 1] if t else P0, R[t], C[t])
+            Y[t] = self.predict(R[t])
+        return Y
+
+    def predict_rows(self, rows) -> np.ndarray:
+        """``predict`` of every row of ``rows`` (T, k), without learning: (T, n_gvf)."""
+        R = np.ascontiguousarray(rows, dtype=np.int64)
+        if R.ndim != 2:
+            raise ValueError(f"Horde.predict_rows: rows must be (T, k), got {np.shape(rows)}")
+        self._check_rows(R)
+        Y = np.empty((R.shape[0], self.n_gvf))
+        for g in self._groups:
+            Yg = np.empty((R.shape[0], len(g.members)))
+            group_predict(g.W, g.a, g.P, g.direct, R, Yg)
+            Y[:, g.members] = Yg
+        for t in np.flatnonzero(~np.isfinite(Y).all(axis=1))[:1]:
+            check_finite(Y[t], self.names, self.t, "prediction", "lower alpha or check the cumulant")
+        return Y
+
+    def _check_rows(self, R: np.ndarray) -> None:
+        """Every row: indices in [0, n_features), none repeated (what ``check_active`` asks of one row)."""
+        if R.size and (R.min() < 0 or R.max() >= self.n_features):
+            raise IndexError(f"Horde: rows hold an index outside [0, {self.n_features})")
+        if R.shape[1] > 1:
+            srt = np.sort(R, axis=1)
+            rep = np.flatnonzero((np.diff(srt, axis=1) == 0).any(axis=1))
+            if rep.size:
+                self._check_active(R[rep[0]], f"rows[{int(rep[0])}]")  # raises, naming the index
+
     def reset_traces(self) -> None:
         """Start a new stream: zero every trace (and the dutch V_old); weights are kept."""
         for g in self._groups:
