@@ -30,10 +30,13 @@ sim:
     # p_end_turn, the largest importance ratio of the forward question (1 / p_end_turn: 20 here, 67 at wander's
     # default 0.015, where GTD's updates were too noisy to learn the question in 10 minutes)
     p_end_turn: 0.05
-# The real GVFs (on the robot) and the advisers (in simulation) learn by GTD(lambda) with importance sampling.  beta
-# = 0 (no gradient correction: importance-sampled off-policy TD(lambda)) was the best-calibrated on this question in
-# 10 minutes of nominal wander data against counterfactual ground truth; beta = 0.01 / 0.05 biased every prediction
-# up by 0.2-0.3, beta = 0.2 / 0.5 diverged (README, "Predictions that act").
+# The real GVFs (on the robot) and the advisers (in simulation) learn by OFF-POLICY TD(lambda) WITH IMPORTANCE SAMPLING:
+# learner=gtd (gvf/learners/gtd.py) at beta = 0, where GTD(lambda)'s secondary weights w stay 0 and its update is
+# theta += alpha delta e with the importance-sampled trace, no gradient correction.  Why not GTD(lambda) with beta > 0:
+# against the true return of "drive forward from here" (8 held-apart seeds, 10 minutes of the `reality` robot each,
+# benchmarks/results/reflex_offpolicy_error.md), beta = 0, lambda = 0.5 has the lowest NRMSE from minute 2 on (0.787
+# [0.748, 0.826]); beta = 0.01 is as good within the intervals (0.830) and biased up (+0.04); beta = 0.05 is worse than
+# predicting the mean (1.49, bias +0.28); beta = 0.2 diverges at lambda = 0.5 (71) and gives 2.0 at lambda = 0.9.
 learner:
   algorithm: gtd
   form: cumulative

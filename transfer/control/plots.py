@@ -83,9 +83,14 @@ def plot_prediction_error(path: Path, curves: Mapping[str, dict], title: str, yl
         lo, hi = np.asarray(c["low"], dtype=float), np.asarray(c["high"], dtype=float)
         if np.isfinite(lo).any():
             ax.fill_between(m, lo, hi, color=line.get_color(), alpha=0.12)
+    ax.axhline(1.0, color="0.4", ls=":", lw=1, label="1: no better than predicting the mean return")
+    means = [v for c in curves.values() for v in np.asarray(c["mean"], dtype=float) if np.isfinite(v) and v > 0]
+    if means and max(means) > 20 * min(means):  # a diverging setting would flatten every other line
+        ax.set_yscale("log")
+    else:
+        ax.set_ylim(bottom=0)
     ax.set_xlabel("minute of the episode")
-    ax.set_ylabel(f"{ylabel} (mean, 95% t-interval over seeds)")
-    ax.set_ylim(bottom=0)
+    ax.set_ylabel(f"{ylabel} (mean, 95% t-interval over seeds)" + (", log scale" if ax.get_yscale() == "log" else ""))
     ax.set_title(title)
     ax.legend(fontsize=7, ncol=2)
     return save_figure(fig, path)
