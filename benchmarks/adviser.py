@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import tempfile
 import time
@@ -24,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from irobot.provenance import git_commit  # noqa: E402
+from irobot.provenance import git_commit, machine_kind  # noqa: E402
 from sim.config import compose  # noqa: E402
 from transfer.config import adviser_plan, transfer_inputs  # noqa: E402
 from transfer.sim2real.questions import question_table  # noqa: E402
@@ -64,7 +62,7 @@ def main(argv=None) -> int:
     out = {"steps": T, "gvfs": len(topo.gvfs), "features": topo.specs[0].n_features,
            "active": topo.specs[0].n_active, "best_s": best, "speedup": best["step_by_step"] / best["chunked"],
            "max_abs_difference": err, "repeats": args.repeats, "date": datetime.now(timezone.utc).isoformat(),
-           "commit": git_commit(), "machine": f"{platform.machine()} {os.cpu_count()} cores"}
+           "commit": git_commit(), "machine": machine_kind()}
     print(f"adviser learning, {T} steps x {out['gvfs']} GVFs ({out['features']} features, {out['active']} active), "
           f"best of {args.repeats}: chunked {best['chunked']:.2f} s, step by step {best['step_by_step']:.2f} s "
           f"({out['speedup']:.1f}x); largest difference {err:.1e}")

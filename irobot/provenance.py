@@ -5,7 +5,8 @@
   ``.urdf``), so an uncommitted edit is a different version too; ``"<commit>+<hash>"``, with ``-dirty`` when the
   sources differ from the commit's;
 * :func:`content_hash` -- the sha256 of a file's bytes, or of a folder's files (relative names and bytes), so a log
-  rewritten in place under the same name is a different input.
+  rewritten in place under the same name is a different input;
+* :func:`machine_kind` -- ``2-core x86_64, no GPU``: the machine kind a figure keeps.
 
 Hashes are cached per (path, size, mtime) within a process: a sweep hashes each log once.
 """
@@ -13,10 +14,13 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
+import platform
+import shutil
 import subprocess
 from pathlib import Path
 
-__all__ = ["git_commit", "code_version", "content_hash", "SOURCE_DIRS"]
+__all__ = ["git_commit", "code_version", "content_hash", "machine_kind", "SOURCE_DIRS"]
 
 ROOT = Path(__file__).resolve().parents[1]
 SOURCE_DIRS = ("irobot", "sim", "gvf", "transfer")
@@ -73,3 +77,9 @@ def content_hash(path) -> str:
             h.update(str(f.relative_to(p)).encode() + b"\0" + content_hash(f).encode())
         return h.hexdigest()
     raise FileNotFoundError(f"content_hash: no file or folder at {p}")
+
+
+def machine_kind() -> str:
+    """``2-core x86_64, no GPU``: the cores, the architecture, whether an NVIDIA GPU is visible."""
+    gpu = Path("/dev/nvidia0").exists() or shutil.which("nvidia-smi") is not None
+    return f"{os.cpu_count()}-core {platform.machine()}, {'a GPU' if gpu else 'no GPU'}"

@@ -294,7 +294,6 @@ def test_learn_stream_float32_and_divergence_as_the_loop():
     C = rng.normal(size=(400, 2))
     a, b = (Horde(30, np.array([0.5, 0.9]), 0.8, 0.1, dtype=np.float32) for _ in range(2))
     Y = a.learn_stream(rows, C)
-    b.predict(rows[0])
     loop = np.stack([b.predict(rows[0])] + [(b.update(rows[t - 1], rows[t], C[t]), b.predict(rows[t]))[1]
                                              for t in range(1, 400)])
     np.testing.assert_allclose(Y, loop, rtol=1e-5, atol=1e-6)

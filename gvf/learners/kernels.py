@@ -141,20 +141,12 @@ def group_stream(W, a, P, scale, rho, limit, gamma, beta, m, replacing, rows, C,
         else:
             _value(W, a, P, False, A, v_t)
             sc = scale
-            if replacing:
-                for k in range(A.shape[0]):
-                    j = A[k]
-                    da = s / sc - a[j]
-                    for i in range(n):
-                        W[j, i] += -da * P[i]
-                    a[j] = s / sc
-            else:
-                da = s / sc
-                for k in range(A.shape[0]):
-                    j = A[k]
-                    for i in range(n):
-                        W[j, i] += -da * P[i]
-                    a[j] = a[j] + da
+            for k in range(A.shape[0]):  # the trace bump da at A, and W[A] -= da P so theta_t is unchanged
+                j = A[k]
+                da = s / sc - a[j] if replacing else s / sc
+                for i in range(n):
+                    W[j, i] += -da * P[i]
+                a[j] = s / sc if replacing else a[j] + da
             _value(W, a, P, False, B, v_tp1)
             for i in range(n):
                 delta = beta[i] * C[t, i] + gamma[i] * v_tp1[i] - v_t[i]

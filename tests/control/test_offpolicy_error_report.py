@@ -26,8 +26,12 @@ def test_the_table_is_the_mean_and_t_interval_over_seeds(tmp_path, monkeypatch):
     results = [_seed(40 + i, {k: v[i] for k, v in values.items()}) for i in range(3)]
     seen = {}
     real_save = plots.save_figure
-    monkeypatch.setattr(plots, "save_figure", lambda fig, path: (seen.setdefault("scale", fig.axes[0].get_yscale()),
-                                                                 real_save(fig, path))[1])
+
+    def save(fig, path):
+        seen["scale"] = fig.axes[0].get_yscale()
+        return real_save(fig, path)
+
+    monkeypatch.setattr(plots, "save_figure", save)
     md = offpolicy_error_report(results, "python -m transfer.experiments.reflex_control offpolicy-error --seeds 40 41 42",
                                 tmp_path / "report")
     table = pd.read_csv(tmp_path / "report.csv").set_index("setting")

@@ -19,8 +19,6 @@ import argparse
 import datetime as _dt
 import json
 import logging
-import os
-import platform
 import sys
 import time
 from dataclasses import replace
@@ -33,7 +31,7 @@ from omegaconf import OmegaConf
 
 from gvf.evaluation import mean_ci
 from irobot.paths import conf_dir
-from irobot.provenance import git_commit
+from irobot.provenance import git_commit, machine_kind
 from sim.config import load
 from sim.simulation import Simulation
 from transfer.config import adviser_plan, transfer_inputs
@@ -347,12 +345,6 @@ def offpolicy_error_report(results: list[dict], command: str, out: Path) -> Path
     md = out.with_suffix(".md")
     md.write_text("\n".join(lines))
     return md
-
-
-def machine_kind() -> str:
-    """``2-core x86_64, no GPU`` (the figures' machine kind)."""
-    gpu = "a GPU" if Path("/dev/nvidia0").exists() else "no GPU"
-    return f"{os.cpu_count()}-core {platform.machine()}, {gpu}"
 
 
 def main(argv=None) -> int:

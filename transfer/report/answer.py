@@ -8,20 +8,17 @@ but the worst log, the largest of the per-log ratios the interval is over."""
 from __future__ import annotations
 
 import datetime as _dt
-import os
-import platform
 import re
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from irobot.provenance import git_commit
+from irobot.provenance import git_commit, machine_kind
 from transfer.sim2real.arms import BASELINE
 
-__all__ = ["Answer", "AnswerRow", "answer", "figure_points", "short_log_names", "machine_kind", "provenance"]
+__all__ = ["Answer", "AnswerRow", "answer", "figure_points", "short_log_names", "provenance"]
 
 
 @dataclass
@@ -179,12 +176,6 @@ def figure_points(a: Answer) -> dict:
         out[r.key] = ([a.names.get(g, g) for g in logs], np.array([r.per_log[g] for g in logs], dtype=float),
                       r.ratio, r.ci_low, r.ci_high)
     return out
-
-
-def machine_kind() -> str:
-    """``2-core x86_64, no GPU``: the cores, the architecture, whether an NVIDIA GPU is visible."""
-    gpu = Path("/dev/nvidia0").exists() or shutil.which("nvidia-smi") is not None
-    return f"{os.cpu_count()}-core {platform.machine()}, {'a GPU' if gpu else 'no GPU'}"
 
 
 def provenance(command: str, code_versions) -> str:
