@@ -155,3 +155,32 @@ def test_a_reflex_session_ends_saying_what_the_reflex_did_and_mlflow_stays_off_t
     run = MlflowClient(summary["tracking_uri"]).get_run(summary["mlflow_run_id"])
     assert run.data.metrics["control/bumps"] == onsets and run.data.metrics["control/firings"] == firings
     assert run.data.metrics["control/bumps_per_min"] == pytest.approx(c["bumps_per_min"])
+
+
+def test_a_random_reflex_fires_live_at_its_rate_whatever_the_prediction(virtual_create, live_cfg):
+    """``reflex=random`` live is the random reflex (it was built as the threshold rule before): with the robot's own
+    GVF learning from scratch (its prediction starts at 0, far below any threshold) it still fires, at
+    ``reflex.rate_per_min``; every firing is the reflex's back-off (by = 1, action backward)."""
+    vc = virtual_create("realtime=false", "arena=box_room")
+    cfg = live_cfg("experiment=reflex_control", "adviser=none", "reflex=random", "reflex.rate_per_min=40",
+                   "behaviour=wander", f"port={vc.port}", "duration_s=8", "max_backlog_s=60")
+    end = run_session(cfg)
+    vc.stop()
+    assert (end.exit_code, end.status) == (0, "FINISHED"), end.reason
+    dec = pd.read_csv(decisions_path(end.summary["capture"]))
+    fired = np.flatnonzero(dec["fired"].to_numpy())
+    # q = r / (N - r (L - 1)) per idle packet: N = 4000 packets a minute, L = 50 a response (conf/reflex/random.yaml)
+    q = 40.0 / (4000.0 - 40.0 * 49)
+    idle = len(dec) - 50 * len(fired)
+    assert len(fired) >= 1 and abs(len(fired) - q * idle) <= 4 * np.sqrt(q * idle) + 1, (len(fired), q * idle)
+    assert (dec["by"].iloc[fired] == 1).all() and (dec["decided_action"].iloc[fired] == 1).all()
+
+
+def test_a_random_reflex_with_no_rate_and_no_sweep_is_refused_before_the_robot_moves(virtual_create, live_cfg):
+    vc = virtual_create("realtime=false", "arena=box_room")
+    cfg = live_cfg("experiment=reflex_control", "adviser=none", "reflex=random", "behaviour=wander",
+                   f"port={vc.port}", "duration_s=4")
+    end = run_session(cfg)
+    vc.stop()
+    assert end.status == "FAILED" and "match_sweep" in end.reason, end.reason
+    assert not [c for c in vc.commands() if c["name"].startswith("drive")]

@@ -190,4 +190,7 @@ def test_transfer_app_replays_a_live_capture(virtual_create, live_cfg, tmp_path,
     offline = pd.read_parquet(out / "predictions.parquet")
     live = pd.read_parquet(predictions_path(end.summary["capture"]))
     cols = [c for c in live.columns if c.startswith("pred/")]
-    np.testing.assert_allclose(live[cols].to_numpy(), offline[cols].to_numpy(), rtol=0, atol=1e-12)
+    # the live loop learns step by step; the offline app learns this layer (recorded signals, on-policy, no prior) in
+    # chunks (Horde.learn_stream, one numba kernel per trace group), whose sums run in another order: equal to
+    # rounding (3.8e-12 measured here; 1.8e-12 over 12,000 steps in benchmarks/adviser.py)
+    np.testing.assert_allclose(live[cols].to_numpy(), offline[cols].to_numpy(), rtol=0, atol=1e-9)

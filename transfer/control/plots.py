@@ -1,5 +1,6 @@
-"""Figures of prediction-driven control: one episode (collisions and firings over time, the watched prediction), and
-collisions per minute against time, one line per arm with its interval over seeds."""
+"""Figures of prediction-driven control: one episode (collisions and firings over time, the watched prediction),
+collisions per minute against time, one line per arm with its interval over seeds, the off-policy prediction's error
+per minute, and the operating curve (collisions avoided against false alarms per minute, one point per threshold)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,7 +10,7 @@ import numpy as np
 
 from transfer.infra.plots import save_figure
 
-__all__ = ["plot_episode", "plot_collisions_per_minute", "plot_prediction_error"]
+__all__ = ["plot_episode", "plot_collisions_per_minute", "plot_prediction_error", "plot_operating_curve"]
 
 
 def _plt():
@@ -93,4 +94,34 @@ def plot_prediction_error(path: Path, curves: Mapping[str, dict], title: str, yl
     ax.set_ylabel(f"{ylabel} (mean, 95% t-interval over seeds)" + (", log scale" if ax.get_yscale() == "log" else ""))
     ax.set_title(title)
     ax.legend(fontsize=7, ncol=2)
+    return save_figure(fig, path)
+
+
+def plot_operating_curve(path: Path, curve: "pd.DataFrame", chosen: dict, max_false_alarms_per_min: float,
+                         title: str) -> Path:
+    """Collisions avoided in the first minute against false alarms per minute, one line per arm through its τ
+    (labelled), with the 95 % intervals of both as error bars; the chosen τ ringed; the false-alarm bound dashed."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8.5, 5.5))
+    for group, g in curve.groupby("group", sort=False):
+        x, y = g["false_alarms_per_min"].to_numpy(float), g["avoided_first_min"].to_numpy(float)
+        xerr = np.abs(np.vstack([x - g["false_alarms_per_min_ci_low"].to_numpy(float),
+                                 g["false_alarms_per_min_ci_high"].to_numpy(float) - x]))
+        yerr = np.abs(np.vstack([y - g["avoided_first_min_ci_low"].to_numpy(float),
+                                 g["avoided_first_min_ci_high"].to_numpy(float) - y]))
+        bars = ax.errorbar(x, y, xerr=np.nan_to_num(xerr), yerr=np.nan_to_num(yerr), marker="o", capsize=2, lw=1.2,
+                           elinewidth=0.6, label=f"{group} (n={int(g['n_seeds'].max())})")
+        color = bars.lines[0].get_color()
+        for xi, yi, tau in zip(x, y, g["threshold"].to_numpy(float)):
+            ax.annotate(f"τ={tau:g}", (xi, yi), textcoords="offset points", xytext=(4, 4), fontsize=7, color=color)
+        c = chosen.get(group)
+        if c is not None:
+            ax.plot([c["false_alarms_per_min"]], [c["avoided_first_min"]], "o", ms=13, mfc="none", mec=color, mew=1.5)
+    ax.axvline(max_false_alarms_per_min, color="0.4", ls="--", lw=1,
+               label=f"{max_false_alarms_per_min:g} false alarm per minute")
+    ax.axhline(0.0, color="0.6", lw=0.6)
+    ax.set_xlabel("false alarms per minute (mean, 95% t-interval over seeds)")
+    ax.set_ylabel("collisions avoided in the first minute (paired, 95% t)")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
     return save_figure(fig, path)

@@ -22,10 +22,16 @@ virtual robot's episode, the same start and behaviour stream in every cell, so c
   (the old count, an overcount), false alarms per minute (firings after which driving forward would not have bumped
   within the horizon), firings per minute, the time until the reflex first prevents a bump;
 * learning from scratch: the first minute whose collision rate (mean over seeds) is at most each sim-trained arm's
-  first-minute rate, and the collisions it costs on the way (its collisions in the minutes before).
+  first-minute rate, and the collisions it costs on the way (its collisions in the minutes before);
+* the **operating curve** (``transfer.control.curve``) of an arm run at several thresholds τ (one cell per τ:
+  ``CELL, τ=0.4``): collisions avoided in the first minute against false alarms per minute, and the τ the stated rule
+  chooses (the most avoided with at most ``--max-false-alarms`` false alarms per minute);
+* the goal per arm: a first-minute reduction >= 80 % with its interval's lower end above 60 %, at most 1 false alarm
+  per minute, and at least twice the first-minute collisions avoided of the random reflex matched to it.
 
 Writes ``<out>/<target>/control_report.md``, ``control_report.json``, ``control_report.csv`` (one row per cell),
-``episodes.csv`` (one row per episode) and ``collisions_per_minute.png``; logs them and the headline metrics to a
+``episodes.csv`` (one row per episode) and ``collisions_per_minute.png`` (with an operating curve,
+``operating_curve.csv``, ``operating_curve.png`` and ``operating_points.json``: the chosen τ per arm); logs them and the headline metrics to a
 summary run tagged ``stage=report``, ``report=control``.
 """
 from __future__ import annotations
@@ -41,7 +47,9 @@ import numpy as np
 import pandas as pd
 
 from gvf.evaluation import mean_ci
-from transfer.control.plots import plot_collisions_per_minute
+from transfer.control.curve import choose_threshold, curve_markdown, curve_table
+from transfer.control.matching import run_threshold
+from transfer.control.plots import plot_collisions_per_minute, plot_operating_curve
 from transfer.infra.tracking import Tracker, resolve_uri, search_all, sweep_tag
 
 log = logging.getLogger(__name__)
@@ -50,7 +58,7 @@ __all__ = ["control_runs", "episodes_table", "build_control_report", "write_cont
            "cell_of", "NO_REFLEX", "SCRATCH", "RANDOM"]
 
 NO_REFLEX, SCRATCH, RANDOM = "no reflex", "from scratch", "random"
-GOAL_REDUCTION, GOAL_FALSE_ALARMS = 0.80, 1.0
+GOAL_REDUCTION, GOAL_REDUCTION_LOW, GOAL_FALSE_ALARMS, GOAL_TIMES_RANDOM = 0.80, 0.60, 1.0, 2.0
 
 
 def control_runs(tracking_uri: str, target: str) -> list:
@@ -85,8 +93,16 @@ def cell_of(arm: str, reflex: str, source: str = "real", kind: str = "threshold"
     return f"{name} ({', '.join(extra)})" if extra else name
 
 
+def _tau_label(cell: str, threshold: float) -> str:
+    """A threshold cell run at several τ in one report: ``frozen (on the adviser)`` at 0.4 -> ``frozen (on the
+    adviser), τ=0.4``."""
+    return f"{cell}, τ={threshold:g}"
+
+
 def episodes_table(runs: list) -> pd.DataFrame:
-    """One row per (arm, reflex, seed): the latest run's status and metrics."""
+    """One row per (cell, seed): the latest run's status and metrics.  A threshold arm run at two or more thresholds
+    (``reflex_threshold``) in these runs gets one cell per threshold (``CELL, τ=0.4``; ``group``: the cell without
+    it), so no threshold's runs replace another's; a random reflex matched to such an arm names the reference's τ."""
     rows = []
     for r in runs:
         t = r.data.tags
@@ -96,15 +112,30 @@ def episodes_table(runs: list) -> pd.DataFrame:
             match = cell_of(t.get("reflex_match_arm", "?"), t.get("reflex_match_reflex", "bump"),
                             t.get("reflex_match_source", "real"))
         rate = float(t.get("reflex_rate_per_min", "nan"))
+        threshold = run_threshold(r) if t.get("reflex", "none") != "none" and kind == "threshold" else np.nan
+        group = cell_of(t.get("arm", "?"), t.get("reflex", "?"), t.get("reflex_source", "real"), kind, match, rate)
         rows.append({"run_id": r.info.run_id, "status": r.info.status, "start_time": r.info.start_time,
                      "arm": t.get("arm", "?"), "reflex": t.get("reflex", "?"), "seed": int(t.get("seed", -1)),
                      "reflex_source": t.get("reflex_source", "real"), "reflex_kind": kind, "reference_cell": match,
+                     "reference_threshold": float(t.get("reflex_match_threshold", "nan")),
                      "reflex_rate_per_min": rate, "reflex_rate_source": t.get("reflex_rate_source", ""),
-                     "cell": cell_of(t.get("arm", "?"), t.get("reflex", "?"), t.get("reflex_source", "real"), kind,
-                                     match, rate),
+                     "group": group, "threshold": threshold, "cell": group,
                      "robot_domain": t.get("robot_domain", ""), "sim_domain": t.get("sim_domain", ""),
                      "git_commit": t.get("git_commit", ""), **r.data.metrics})
-    df = pd.DataFrame(rows).sort_values("start_time").drop_duplicates(["cell", "seed"], keep="last")  # the latest
+    df = pd.DataFrame(rows)
+    if df.empty:
+        return df
+    many = df[np.isfinite(df["threshold"])].groupby("group")["threshold"].nunique()
+    many = set(many[many > 1].index)
+    multi = df["group"].isin(many) & np.isfinite(df["threshold"])
+    df.loc[multi, "cell"] = [_tau_label(g, th) for g, th in zip(df.loc[multi, "group"], df.loc[multi, "threshold"])]
+    ref = df["reference_cell"].isin(many) & np.isfinite(df["reference_threshold"])
+    if ref.any():
+        labels = [_tau_label(c, th) for c, th in zip(df.loc[ref, "reference_cell"], df.loc[ref, "reference_threshold"])]
+        df.loc[ref, "reference_cell"] = labels
+        df.loc[ref, "cell"] = [f"{RANDOM} (matched to {c})" for c in labels]
+        df.loc[ref, "group"] = df.loc[ref, "cell"]
+    df = df.sort_values("start_time").drop_duplicates(["cell", "seed"], keep="last")  # the latest
     return df.sort_values(["cell", "seed"]).reset_index(drop=True)
 
 
@@ -130,8 +161,11 @@ def _put(row: dict, key: str, c: dict) -> None:
     row[key], row[f"{key}_ci_low"], row[f"{key}_ci_high"] = c["mean"], c["low"], c["high"]
 
 
-def build_control_report(episodes: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
-    """(one row per cell, the report document)."""
+def build_control_report(episodes: pd.DataFrame, max_false_alarms_per_min: float = GOAL_FALSE_ALARMS
+                         ) -> tuple[pd.DataFrame, dict]:
+    """(one row per cell, the report document; ``doc["curve"]``: the operating curve of the arms run at several
+    thresholds, ``doc["chosen_thresholds"]``: the threshold :func:`transfer.control.curve.choose_threshold` chooses
+    on it per arm, at most ``max_false_alarms_per_min`` false alarms per minute)."""
     done = episodes[episodes["status"] == "FINISHED"]
     minutes = _minutes(done)
     base = done[done["cell"] == NO_REFLEX].set_index("seed")
@@ -143,7 +177,9 @@ def build_control_report(episodes: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
     for cell in [c for c in order if c in present]:
         g = done[done["cell"] == cell].set_index("seed")
         bad = episodes[(episodes["cell"] == cell) & (episodes["status"] != "FINISHED")]
-        row = {"cell": cell, "arm": g["arm"].iloc[0] if len(g) else "", "n_seeds": len(g),
+        every = episodes[episodes["cell"] == cell]
+        row = {"cell": cell, "arm": g["arm"].iloc[0] if len(g) else "", "group": every["group"].iloc[0],
+               "threshold": float(every["threshold"].iloc[0]), "n_seeds": len(g),
                "seeds": ",".join(map(str, sorted(g.index))), "runs_not_finished": len(bad),
                "not_finished": ", ".join(f"seed {s}: {st}" for s, st in zip(bad["seed"], bad["status"]))}
         curve = {m: _ci(g.get(f"control/collisions_per_min/{m}", pd.Series(dtype=float))) for m in minutes}
@@ -199,6 +235,9 @@ def build_control_report(episodes: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
     table = pd.DataFrame(cells)
     doc["scratch_catch_up"] = _catch_up(doc)
     doc["goals"] = _goals(table)
+    doc["curve"] = curve_table(table)
+    doc["max_false_alarms_per_min"] = max_false_alarms_per_min
+    doc["chosen_thresholds"] = choose_threshold(doc["curve"], max_false_alarms_per_min)
     doc["episodes"] = int(len(episodes))
     doc["code_versions"] = sorted(set(episodes["git_commit"]))
     return table, doc
@@ -231,14 +270,27 @@ def _catch_up(doc: dict) -> dict:
 
 
 def _goals(table: pd.DataFrame) -> dict:
+    """Issue 26's goal per arm: first-minute reduction >= 80 % with its interval's lower end above 60 %, at most 1
+    false alarm per minute, and at least twice the first-minute collisions avoided of the random reflex matched to
+    it (when that cell is in the report)."""
     out = {}
+    randoms = {r["reference_cell"]: r for _, r in table.iterrows()
+               if r["cell"].startswith(RANDOM + " (") and isinstance(r.get("reference_cell"), str)}
     for _, r in table.iterrows():
         if r["cell"] == NO_REFLEX or r["cell"].startswith(RANDOM + " ("):  # the control, not an arm
             continue
-        red = r.get("reduction_first_min", np.nan)
+        red, low = r.get("reduction_first_min", np.nan), r.get("reduction_first_min_ci_low", np.nan)
         fa = r.get("false_alarms_per_min", np.nan)
-        out[r["cell"]] = {"reduction_first_min": red, "meets_reduction": bool(np.isfinite(red) and red >= GOAL_REDUCTION),
-                          "false_alarms_per_min": fa, "meets_false_alarms": bool(np.isfinite(fa) and fa < GOAL_FALSE_ALARMS)}
+        g = {"reduction_first_min": red, "reduction_first_min_ci_low": low,
+             "meets_reduction": bool(np.isfinite(red) and red >= GOAL_REDUCTION and np.isfinite(low)
+                                     and low > GOAL_REDUCTION_LOW),
+             "false_alarms_per_min": fa, "meets_false_alarms": bool(np.isfinite(fa) and fa <= GOAL_FALSE_ALARMS)}
+        rnd = randoms.get(r["cell"])
+        if rnd is not None:
+            ratio = rnd.get("reference_avoided_first_min_ratio", np.nan)
+            g.update({"random_cell": rnd["cell"], "times_random_first_min": ratio,
+                      "meets_random": bool(np.isfinite(ratio) and ratio >= GOAL_TIMES_RANDOM)})
+        out[r["cell"]] = g
     return out
 
 
@@ -309,12 +361,18 @@ def _md(table: pd.DataFrame, doc: dict, target: str) -> str:
             f"{_fmt(c['collisions_per_min'][m]['high'])}]" for m in doc["minutes"]) + " |")
     if doc["scratch_catch_up"]:
         lines += ["", "Learning from scratch:", ""] + [f"- {v['text']}" for v in doc["scratch_catch_up"].values()]
-    lines += ["", f"Goals (reduction >= {GOAL_REDUCTION:.0%} in the first minute, false alarms < {GOAL_FALSE_ALARMS:g} "
-                  f"per minute):", ""]
+    lines += ["", f"Goals (first-minute reduction >= {GOAL_REDUCTION:.0%} with its interval's lower end above "
+                  f"{GOAL_REDUCTION_LOW:.0%}, at most {GOAL_FALSE_ALARMS:g} false alarm per minute, at least "
+                  f"{GOAL_TIMES_RANDOM:g}x the first-minute collisions avoided of the matched random reflex):", ""]
     for cell, gl in doc["goals"].items():
-        lines.append(f"- {cell}: reduction {_fmt(gl['reduction_first_min'], True)} "
-                     f"({'met' if gl['meets_reduction'] else 'not met'}), false alarms {_fmt(gl['false_alarms_per_min'])}"
-                     f"/min ({'met' if gl['meets_false_alarms'] else 'not met'})")
+        met = lambda k: "met" if gl[k] else "not met"  # noqa: E731
+        lines.append(f"- {cell}: reduction {_fmt(gl['reduction_first_min'], True)} (lower end "
+                     f"{_fmt(gl['reduction_first_min_ci_low'], True)}; {met('meets_reduction')}), false alarms "
+                     f"{_fmt(gl['false_alarms_per_min'])}/min ({met('meets_false_alarms')})"
+                     + (f", {_fmt(gl['times_random_first_min'])}x the random reflex's first-minute cut "
+                        f"({met('meets_random')})" if "random_cell" in gl else ""))
+    lines += curve_markdown(doc.get("curve", pd.DataFrame()), doc.get("chosen_thresholds", {}),
+                            doc.get("max_false_alarms_per_min", GOAL_FALSE_ALARMS))
     return "\n".join(lines) + "\n"
 
 
@@ -325,9 +383,18 @@ def write_control_report(table: pd.DataFrame, doc: dict, episodes: pd.DataFrame,
              out_dir / "control_report.md"]
     table.to_csv(files[0], index=False)
     episodes.to_csv(files[1], index=False)
-    files[2].write_text(json.dumps(doc, indent=1, default=lambda x: None if isinstance(x, float) and not np.isfinite(x)
-                                   else (x.item() if hasattr(x, "item") else str(x))))
+    curve = doc.get("curve", pd.DataFrame())
+    files[2].write_text(_json({**doc, "curve": curve.to_dict("records")}))
     files[3].write_text(_md(table, doc, target))
+    if not curve.empty:  # the operating curve, its figure and the chosen thresholds
+        files.append(out_dir / "operating_curve.csv")
+        curve.to_csv(files[-1], index=False)
+        files.append(out_dir / "operating_points.json")
+        files[-1].write_text(_json({"target": target, "max_false_alarms_per_min": doc["max_false_alarms_per_min"],
+                                    "seeds": sorted(int(s) for s in episodes["seed"].unique()),
+                                    "chosen": doc["chosen_thresholds"]}))
+        files.append(plot_operating_curve(out_dir / "operating_curve.png", curve, doc["chosen_thresholds"],
+                                          doc["max_false_alarms_per_min"], f"{target}: operating curve"))
     curves = {cell: {"minute": doc["minutes"], "n": c["row"]["n_seeds"],
                      **{k: [c["collisions_per_min"][m][k] for m in doc["minutes"]] for k in ("mean", "low", "high")}}
               for cell, c in doc["cells"].items()}
@@ -336,10 +403,15 @@ def write_control_report(table: pd.DataFrame, doc: dict, episodes: pd.DataFrame,
     return files
 
 
+def _json(doc) -> str:
+    return json.dumps(doc, indent=1, default=lambda x: None if isinstance(x, float) and not np.isfinite(x)
+                      else (x.item() if hasattr(x, "item") else str(x)))
+
+
 def _metrics(table: pd.DataFrame) -> dict:
     out = {}
     for _, r in table.iterrows():
-        key = re.sub(r"[^\w.\- /:]+", "", r["cell"]).strip().replace(" ", "_")  # MLflow's metric-name characters
+        key = re.sub(r"[^A-Za-z0-9_.\- /:]+", "", r["cell"].replace("τ=", "tau ")).strip().replace(" ", "_")  # MLflow's metric-name characters
         for k in ("collisions_first_min", "reduction_first_min", "false_alarms_per_min", "collisions", "prevented",
                   "first_prevented_s", "avoided", "avoided_first_min", "avoided_per_min", "firings_per_min",
                   "cf_bump_approaches", "firings_in_contact", "reference_minus_random",
@@ -351,11 +423,12 @@ def _metrics(table: pd.DataFrame) -> dict:
 
 
 def control_report(target: str, tracking_uri: str = "sqlite:///runs/mlflow.db", out_root: Path = Path("runs/reports"),
-                   log_to_mlflow: bool = True) -> tuple[pd.DataFrame, dict, Path]:
+                   log_to_mlflow: bool = True, max_false_alarms_per_min: float = GOAL_FALSE_ALARMS
+                   ) -> tuple[pd.DataFrame, dict, Path]:
     uri = resolve_uri(tracking_uri)
     runs = control_runs(uri, target)
     episodes = episodes_table(runs)
-    table, doc = build_control_report(episodes)
+    table, doc = build_control_report(episodes, max_false_alarms_per_min)
     out_dir = Path(out_root) / target
     files = write_control_report(table, doc, episodes, out_dir, target)
     if log_to_mlflow:
@@ -377,9 +450,12 @@ def main(argv=None) -> int:
     p.add_argument("--tracking-uri", default="sqlite:///runs/mlflow.db")
     p.add_argument("--out", type=Path, default=Path("runs/reports"), help="reports go to OUT/TARGET/")
     p.add_argument("--no-log", action="store_true", help="do not log a summary run to MLflow")
+    p.add_argument("--max-false-alarms", type=float, default=GOAL_FALSE_ALARMS, metavar="R",
+                   help="the operating curve's rule: per arm, the threshold with the most first-minute collisions "
+                        "avoided with at most R false alarms per minute (default %(default)g)")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
-    table, doc, out_dir = control_report(a.target, a.tracking_uri, a.out, not a.no_log)
+    table, doc, out_dir = control_report(a.target, a.tracking_uri, a.out, not a.no_log, a.max_false_alarms)
     print((out_dir / "control_report.md").read_text())
     print(f"report: {out_dir}/control_report.md  (json, csv, png beside it)")
     return 0

@@ -62,7 +62,8 @@ from sim.behaviour import make_behaviour
 from transfer.config import adviser_plan, transfer_inputs
 from transfer.control.arm import learning_columns
 from transfer.control.loop import ControlLoop
-from transfer.control.reflex import Reflex
+from transfer.control.matching import matched_rate
+from transfer.control.reflex import make_reflex
 from transfer.infra.tracking import tracker_from
 from transfer.live.capture import CaptureWriter
 from transfer.live.config import LiveSettings, live_settings
@@ -123,12 +124,20 @@ def _schedule(s: LiveSettings, beh):
     return np.rint(beh.schedule(n))
 
 
-def _closed_loop(cfg, topo, hordes, beh, link, out: Path):
-    """The learner of a closed-loop session: the control loop (the reflex of ``reflex=``), sending from this thread."""
-
+def _closed_loop(cfg, topo, hordes, beh, link, out: Path, tracker):
+    """The learner of a closed-loop session: the control loop (the reflex of ``reflex=``), sending from this thread.
+    A random reflex (``reflex=random``) fires at ``reflex.rate_per_min``, or, with ``reflex.match_sweep``, at the
+    reference cell's rate on this seed read from the tracking store (:func:`transfer.control.matching.matched_rate`),
+    before anything is sent to the robot."""
     rdef = OmegaConf.to_object(cfg.reflex)
-    reflex = Reflex(rdef, STREAM_PERIOD_S, np.random.default_rng([int(cfg.seed), 0x7EF1E7]),
-                    forward_mm_s=beh.wheels(0)[0]) if rdef.enabled else None
+    rate = None
+    if rdef.enabled and rdef.kind == "random" and rdef.rate_per_min is None:
+        m = matched_rate(tracker, rdef, int(cfg.seed))
+        rate = m.rate_per_min
+        log.info("live: random reflex at %.3f firings per minute, matched to run %s (%s, seed %s)", rate, m.run_id,
+                 m.cell, cfg.seed)
+    reflex = make_reflex(rdef, STREAM_PERIOD_S, np.random.default_rng([int(cfg.seed), 0x7EF1E7]),
+                         forward_mm_s=beh.wheels(0)[0], rate_per_min=rate)
     loop = ControlLoop(topo, hordes, cfg.transfer.questions if not OmegaConf.is_config(cfg.transfer.questions) else
                        OmegaConf.to_object(cfg.transfer.questions), OmegaConf.to_object(cfg.transfer.features), beh,
                        reflex, rdef.watched() if rdef.enabled else ())
@@ -334,7 +343,7 @@ def run_session(cfg) -> SessionEnd:
             headline = [n for n in s.headline if n in topo.names] or real_names[:3]
             out = s.out
             out.parent.mkdir(parents=True, exist_ok=True)
-            learner = _closed_loop(cfg, topo, hordes, beh, link, out) if closed else \
+            learner = _closed_loop(cfg, topo, hordes, beh, link, out, tracker) if closed else \
                 LiveLearner(topo, hordes, cfg.transfer.questions, cfg.transfer.features, STREAM_PERIOD_S)
             learner.warm_up()
             session = SessionLoop(s, link, learner, headline, schedule)
