@@ -105,7 +105,7 @@ def plot_operating_curve(path: Path, curve: "pd.DataFrame", chosen: dict, max_fa
     fig, ax = plt.subplots(figsize=(8.5, 5.5))
     for group, g in curve.groupby("group", sort=False):
         x, y = g["false_alarms_per_min"].to_numpy(float), g["avoided_first_min"].to_numpy(float)
-        xerr = np.abs(np.vstack([x - g["false_alarms_per_min_ci_low"].to_numpy(float),
+        xerr = np.abs(np.vstack([x - np.maximum(g["false_alarms_per_min_ci_low"].to_numpy(float), 0.0),  # >= 0
                                  g["false_alarms_per_min_ci_high"].to_numpy(float) - x]))
         yerr = np.abs(np.vstack([y - g["avoided_first_min_ci_low"].to_numpy(float),
                                  g["avoided_first_min_ci_high"].to_numpy(float) - y]))
@@ -120,7 +120,9 @@ def plot_operating_curve(path: Path, curve: "pd.DataFrame", chosen: dict, max_fa
     ax.axvline(max_false_alarms_per_min, color="0.4", ls="--", lw=1,
                label=f"{max_false_alarms_per_min:g} false alarm per minute")
     ax.axhline(0.0, color="0.6", lw=0.6)
-    ax.set_xlabel("false alarms per minute (mean, 95% t-interval over seeds)")
+    ax.set_xscale("symlog", linthresh=1.0)  # linear up to 1 a minute, where the bound is; logarithmic beyond
+    ax.set_xlim(left=0.0)
+    ax.set_xlabel("false alarms per minute (mean, 95% t-interval over seeds; linear to 1, log beyond)")
     ax.set_ylabel("collisions avoided in the first minute (paired, 95% t)")
     ax.set_title(title)
     ax.legend(fontsize=8)

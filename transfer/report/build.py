@@ -9,7 +9,7 @@ import re
 import numpy as np
 import pandas as pd
 
-from transfer.report import stats
+from transfer.report import protocol, stats
 from transfer.report.diagnostics import diagnostic_columns
 from transfer.report.diagnostics import expected_diagnostics as _expected_diagnostics
 from transfer.report.diagnostics import zero_shot_cell as _zero_shot_cell
@@ -118,12 +118,22 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
         log.warning("%s", warnings[-1])
     n_settings = df.setting.nunique()
     domains = df[df.arm != BASELINE].groupby(["setting", "arm"]).sim_domain.nunique().to_dict()
+    # how each arm's settings were chosen (transfer.report.protocol): by the rule, or fixed; flag the unselected
+    # settings a cell's runs differ in
+    chosen = protocol.chosen_on(df, hps, CELL_COLS, RULE_TEXT["loo"].split(":")[0])
+    for row in chosen:
+        row["key"] = cell_key(row["arm"], row["learner"], row["setting"], row["sim_domain"], n_settings,
+                              domains.get((row["setting"], row["arm"]), 1) > 1)
+    for w in protocol.differences(chosen, lambda r: r["key"]):
+        warnings.append(w)
+        log.warning("%s", w)
     diag = diagnostic_columns(df)
     run_diag = df.set_index("run_id")[[c for c in diag.values() if c in df]]  # narrow: the runs table is wide
     zero_shot_rows = []
     rows, metrics = [], {}
     doc = {"swept": hps, "rules": RULE_TEXT, "outcomes": OUTCOME_TEXT, "code_versions": versions,
-           "warnings": warnings, "cells": {}, "curves": {}, "sensitivity": {}}
+           "warnings": warnings, "cells": {}, "curves": {}, "sensitivity": {},
+           "chosen_on": {r["key"]: {k: r[k] for k in ("selected", "fixed", "unselected_varying")} for r in chosen}}
     for cell, c in counts.iterrows():
         setting, arm, dom, learner = cell
         key = cell_key(arm, learner, setting, dom, n_settings, domains.get((setting, arm), 1) > 1)

@@ -59,6 +59,8 @@ def _jsonable(x):
 
 REPORT_JSON_KEYS = """report.json: {"target", "title", "swept": [hyperparameters], "rules": {rule: meaning},
   "outcomes": {outcome: meaning}, "code_versions": {code_version: counted runs}, "warnings": [text],
+  "chosen_on": {KEY: {"selected": {hyperparameter: rule}, "fixed": {setting: value},
+                      "unselected_varying": {setting: [values]}}},
   "cells": {KEY: {"key", "setting", "arm", "sim_domain", "learner", "n_logs", "n_seeds", "seeds_vary", "runs_finished",
                   "runs_failed", "runs_running", "status", "calibration_mode": [modes], "nested_selection",
                   "per_log": {LOG: [{"learner.alpha", "learner.lam", "auc", "final", "n_seeds", "n_failed",
@@ -152,6 +154,7 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
                      "`zero_shot.csv`, against the AUC ratio: [zero_shot_vs_ratio.png](zero_shot_vs_ratio.png).\n")
     cols = [c for c in MD_COLS if c != "status"] + diag_cols + ["status"]
     lines.append(_markdown(shown, cols))
+    lines += _chosen_on_lines(doc)
     sentences = [c["sentence"] for c in doc["cells"].values() if c.get("sentence")]
     if sentences:
         lines.append("\n" + "\n".join(f"- {s}." for s in sentences) + "\n")
@@ -270,6 +273,29 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
         fig.savefig(files[-1], dpi=110)
         plt.close(fig)
     return files
+
+
+def _chosen_on_lines(doc: dict) -> list[str]:
+    """The "chosen on" table (``transfer.report.protocol``): per arm, the settings the rule selected and on what,
+    those the config fixed, and those its runs differ in that no rule selected (flagged)."""
+    chosen = doc.get("chosen_on") or {}
+    if not chosen:
+        return []
+    out = ["\nHow each arm's settings were chosen (`transfer.report.protocol`): **selected** by the rule without the "
+           "scored log, over the sweep's grid; **fixed** in the config, one value in every counted run (not selected by "
+           "the protocol: held out only if the config fixed it before any scored log was read); **not selected, "
+           "varying**: the runs differ in it and no rule chose between them (flagged above).\n",
+           "| arm | selected (chosen on) | fixed in the config | not selected, varying |", "|---|---|---|---|"]
+
+    def short(fixed: dict) -> str:
+        keep = {k: v for k, v in fixed.items() if not k.startswith(("learner.dtype", "adviser.learner.dtype"))}
+        return ", ".join(f"`{k}`={v}" for k, v in sorted(keep.items())) or "–"
+
+    for key, c in chosen.items():
+        sel = "; ".join(f"`{h}`: {rule}" for h, rule in c["selected"].items()) or "–"
+        var = "; ".join(f"**`{k}`** ∈ {{{', '.join(v)}}}" for k, v in c["unselected_varying"].items()) or "–"
+        out.append(f"| {key} | {sel} | {short(c['fixed'])} | {var} |")
+    return out + [""]
 
 
 def _best_table(doc: dict, swept) -> pd.DataFrame | None:

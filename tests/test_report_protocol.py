@@ -1,0 +1,64 @@
+"""The report says how each arm's settings were chosen (``transfer.report.protocol``) and flags a sweep whose runs
+differ in a setting the protocol does not select.  A real MLflow store; the expectations are written from the
+params put in, not from the report's output."""
+import itertools
+import json
+
+import pandas as pd
+
+from transfer.infra.tracking import Tracker, sweep_tag
+from transfer.report import report
+from transfer.report.protocol import chosen_on, differences
+
+_clock = itertools.count()
+LOGS, SEEDS, ALPHAS = ("L1", "L2", "L3"), (0, 1), (0.1, 0.3)
+
+
+def _run(client, exp, arm, log, seed, alpha, params):
+    from mlflow.entities import Metric, Param
+
+    t = {"stage": "real", "setting": "lb", "arm": arm, "seed": str(seed), "real_log": log, "log_role": "real",
+         "sweep": "s", sweep_tag("s"): "1", "config_hash": f"{arm}-{log}-{seed}-{alpha}-{sorted(params.items())}"}
+    run = client.create_run(exp, start_time=1_700_000_000_000 + 1000 * next(_clock), tags=t)
+    auc = 0.5 + 0.1 * alpha + 0.01 * seed + (0.0 if arm == "none" else -0.1)
+    ps = [Param("learner.alpha", str(alpha)), Param("learner.lam", "0.9"), Param("learner.step_size", "fixed"),
+          *(Param(k, str(v)) for k, v in params.items())]
+    client.log_batch(run.info.run_id, params=ps, metrics=[Metric("auc_nrmse/g1", auc, 0, 0),
+                                                          Metric("nrmse/g1", auc / 2, 0, 0)])
+    client.set_terminated(run.info.run_id, "FINISHED")
+
+
+def test_the_rule_selects_the_swept_step_size_and_a_varying_unselected_setting_is_flagged(tmp_path):
+    uri = f"sqlite:///{tmp_path}/m.db"
+    tr = Tracker(uri, "lb", str(tmp_path / "art"))
+    bank = {"adviser.bank.combine.pool": "all", "adviser.bank.scratch_prior": 0.99, "adviser.ensemble_size": 3}
+    for log, seed, alpha in itertools.product(LOGS, SEEDS, ALPHAS):
+        _run(tr.client, tr.experiment_id, "none", log, seed, alpha, {"adviser.bank.combine.eta": 10.0})
+        # the bank's eta was changed by hand between logs: 10 on L1 and L2, 3 on L3
+        _run(tr.client, tr.experiment_id, "bank", log, seed, alpha,
+             {**bank, "adviser.bank.combine.eta": 3.0 if log == "L3" else 10.0})
+    _, _, out = report("s", uri, tmp_path / "out", log_to_mlflow=False)
+    doc = json.loads((out / "report.json").read_text())
+    c = doc["chosen_on"]
+    assert set(c) == {"none", "bank"}
+    assert list(c["bank"]["selected"]) == ["learner.alpha"] and list(c["none"]["selected"]) == ["learner.alpha"]
+    # fixed: one value in every counted run; the arm none has no adviser settings
+    assert c["none"]["fixed"] == {"learner.lam": "0.9", "learner.step_size": "fixed"}
+    assert c["bank"]["fixed"] == {"learner.lam": "0.9", "learner.step_size": "fixed", "adviser.ensemble_size": "3",
+                                  "adviser.bank.combine.pool": "all", "adviser.bank.scratch_prior": "0.99"}
+    assert c["bank"]["unselected_varying"] == {"adviser.bank.combine.eta": ["10.0", "3.0"]}
+    flagged = [w for w in doc["warnings"] if "does not select" in w]
+    assert len(flagged) == 1 and "bank" in flagged[0] and "adviser.bank.combine.eta" in flagged[0]
+    md = (out / "report.md").read_text()
+    assert "How each arm's settings were chosen" in md and "**`adviser.bank.combine.eta`** ∈ {10.0, 3.0}" in md
+
+
+def test_per_fold_and_bookkeeping_settings_are_neither_fixed_nor_flagged():
+    runs = pd.DataFrame({"setting": "lb", "arm": "frozen", "sim_domain": "", "learner": "fixed",
+                         "learner.alpha": [0.1, 0.3, 0.1],
+                         "params.learner.alpha": ["0.1", "0.3", "0.1"],
+                         "params.adviser.logs_loo": ["L2,L3", "L1,L3", "L1,L2"],  # a fold's advisers: per log
+                         "params.adviser.uri": ["a", "b", "c"], "params.adviser.tiles": ["8", "8", "8"]})
+    rows = chosen_on(runs, ["learner.alpha"], ["setting", "arm", "sim_domain", "learner"], "leave one log out")
+    assert rows[0]["fixed"] == {"adviser.tiles": "8"} and rows[0]["unselected_varying"] == {}
+    assert differences(rows, lambda r: r["arm"]) == []

@@ -1,0 +1,96 @@
+"""How each arm's settings were chosen: by the protocol's rule, or fixed in the config -- and a flag for a sweep whose
+runs differ in a setting the protocol does not select.
+
+A reported ratio is held out only as far as every setting behind it was: selected by the rule without the scored log
+(leave-one-log-out over the swept grid, ``transfer.report.stats``), or fixed before any scored log was read.  The
+runs say what each setting was (their MLflow params); this module sorts them, per cell (setting, arm, sim domain,
+learner), into
+
+* **selected**: the swept hyperparameters (``stats.swept``), chosen per scored log by the rule;
+* **fixed**: an arm setting (``learner.*``, ``adviser.*``, ``reflex.*``; for the arm ``none`` only ``learner.*``, the
+  adviser settings of the other arms only where they apply: ``adviser.bank.*`` for ``bank`` / ``safe``) with one value
+  in all of the cell's counted runs: set by the config, not by the protocol (when it was set, and on what, the config
+  has to say);
+* **unselected, varying**: an arm setting with two or more values among the cell's counted runs that the rule does not
+  select (not swept as a hyperparameter): the sweep compares settings some other way -- by hand, after looking --
+  and the report flags it (``differences``).
+
+The protocol's own per-fold settings (``adviser.logs``, ``adviser.logs_loo``: the logs a leave-one-out fold's advisers
+are trained on) and bookkeeping (``adviser.register``, ``adviser.uri``) are neither.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import pandas as pd
+
+__all__ = ["arm_settings", "chosen_on", "differences", "PER_FOLD"]
+
+PREFIXES = ("learner.", "adviser.", "reflex.")
+PER_FOLD = ("adviser.logs", "adviser.logs_loo")  # the protocol varies them per leave-one-out fold
+BOOKKEEPING = ("adviser.register", "adviser.uri", "adviser.arm", "adviser.source")
+BANK_ARMS = ("bank", "safe")
+
+
+def _applies(setting: str, arm: str) -> bool:
+    if setting.startswith("learner."):
+        return True
+    if arm == "none":
+        return False
+    if setting.startswith("adviser.bank."):
+        return arm in BANK_ARMS
+    return True
+
+
+def arm_settings(runs: pd.DataFrame, arm: str) -> list[str]:
+    """The arm's settings among the runs' params (``params.<setting>`` columns), sorted."""
+    out = []
+    for c in runs.columns:
+        if not c.startswith("params."):
+            continue
+        s = c[len("params."):]
+        if s.startswith(PREFIXES) and s not in PER_FOLD + BOOKKEEPING and _applies(s, arm):
+            out.append(s)
+    return sorted(out)
+
+
+def _values(g: pd.DataFrame, setting: str) -> list[str]:
+    col = g[f"params.{setting}"]
+    return sorted({str(v) for v in col if not (isinstance(v, float) and pd.isna(v)) and v is not None})
+
+
+def chosen_on(runs: pd.DataFrame, hps: Sequence[str], cell_cols: Sequence[str], rule_text: str) -> list[dict]:
+    """Per cell: ``{cell columns..., "selected": {hp: rule_text}, "fixed": {setting: value},
+    "unselected_varying": {setting: [values]}}`` over ``runs`` (the counted runs, one per point)."""
+    hps = list(hps)
+    out = []
+    for key, g in runs.groupby(list(cell_cols), dropna=False):
+        key = key if isinstance(key, tuple) else (key,)
+        row = dict(zip(cell_cols, key))
+        arm = str(row.get("arm", ""))
+        fixed, varying = {}, {}
+        for s in arm_settings(g, arm):
+            if s in hps:
+                continue
+            vals = _values(g, s)
+            if len(vals) == 1:
+                fixed[s] = vals[0]
+            elif len(vals) > 1:
+                varying[s] = vals
+        row.update({"selected": {h: rule_text for h in hps}, "fixed": fixed, "unselected_varying": varying})
+        out.append(row)
+    return out
+
+
+def differences(chosen: list[dict], label) -> list[str]:
+    """One warning per cell whose runs differ in settings the protocol does not select; ``label(row)``: the cell's
+    name in the report."""
+    out = []
+    for row in chosen:
+        v = row["unselected_varying"]
+        if v:
+            what = "; ".join(f"{s} in {{{', '.join(vals[:4])}{', ...' if len(vals) > 4 else ''}}}"
+                             for s, vals in sorted(v.items()))
+            out.append(f"the runs of {label(row)} differ in {len(v)} setting(s) that the protocol does not select "
+                       f"({what}): its figure compares them by some other rule than leave-one-log-out")
+    return out
