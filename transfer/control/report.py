@@ -361,8 +361,8 @@ def _md(table: pd.DataFrame, doc: dict, target: str) -> str:
             f"{_fmt(c['collisions_per_min'][m]['high'])}]" for m in doc["minutes"]) + " |")
     if doc["scratch_catch_up"]:
         lines += ["", "Learning from scratch:", ""] + [f"- {v['text']}" for v in doc["scratch_catch_up"].values()]
-    lines += ["", f"Goals (first-minute reduction >= {GOAL_REDUCTION:.0%} with its interval's lower end above "
-                  f"{GOAL_REDUCTION_LOW:.0%}, at most {GOAL_FALSE_ALARMS:g} false alarm per minute, at least "
+    lines += ["", f"Goals (first-minute reduction >= {100 * GOAL_REDUCTION:.0f} % with its interval's lower end above "
+                  f"{100 * GOAL_REDUCTION_LOW:.0f} %, at most {GOAL_FALSE_ALARMS:g} false alarm per minute, at least "
                   f"{GOAL_TIMES_RANDOM:g}x the first-minute collisions avoided of the matched random reflex):", ""]
     for cell, gl in doc["goals"].items():
         met = lambda k: "met" if gl[k] else "not met"  # noqa: E731
