@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import stats
+from control_helpers import t_interval_by_hand
 
 from gvf.topology import FeaturesDef, FeatureSignal, LayerDef, LearnerDef, Topology
 from irobot.actions import BACKWARD, FORWARD
@@ -264,30 +264,23 @@ def test_the_reports_collisions_avoided_equal_a_hand_computation(tmp_path):
     rcell = "random (matched to frozen (on the adviser))"
     assert set(rows.index) == {"no reflex", "frozen (on the adviser)", rcell}
 
-    def hand(values):
-        n = len(values)
-        mean = sum(values) / n
-        sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
-        half = stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)
-        return mean, mean - half, mean + half
-
     for cell, key, seeds in ((("frozen (on the adviser)"), "frozen", range(4)), (rcell, "random", range(3))):
         r = rows.loc[cell]
         for col, metric in (("avoided", "control/collisions"), ("avoided_first_min", "control/collisions_first_min"),
                             ("avoided_per_min", "control/collisions_per_min")):
             d = [data["none", s][metric] - data[key, s][metric] for s in seeds]
-            want = hand(d)
+            want = t_interval_by_hand(d)
             got = (r[col], r[col + "_ci_low"], r[col + "_ci_high"])
             np.testing.assert_allclose(got, want, rtol=1e-12, err_msg=f"{cell} {col}")
         d2 = [data["none", s]["control/collisions_per_min/2"] - data[key, s]["control/collisions_per_min/2"]
               for s in seeds]
         c = doc["cells"][cell]["avoided_per_min"][2]
-        np.testing.assert_allclose((c["mean"], c["low"], c["high"]), hand(d2), rtol=1e-12)
+        np.testing.assert_allclose((c["mean"], c["low"], c["high"]), t_interval_by_hand(d2), rtol=1e-12)
     # the reference cell's collisions avoided beyond the random reflex, per seed: random - reference
     r = rows.loc[rcell]
     d = [data["random", s]["control/collisions"] - data["frozen", s]["control/collisions"] for s in range(3)]
     np.testing.assert_allclose((r["reference_minus_random"], r["reference_minus_random_ci_low"],
-                                r["reference_minus_random_ci_high"]), hand(d), rtol=1e-12)
+                                r["reference_minus_random_ci_high"]), t_interval_by_hand(d), rtol=1e-12)
     assert r["reference_cell"] == "frozen (on the adviser)"
     firings = [data["frozen", s]["control/firings"] / 2.0 for s in range(3)]  # the matched rates, per minute
     assert r["reflex_rate_per_min"] == pytest.approx(np.mean(firings))

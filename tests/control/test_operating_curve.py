@@ -6,12 +6,11 @@ reflex matched to one threshold names it."""
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pandas as pd
 import pytest
-from scipy import stats
+from control_helpers import t_interval_by_hand
 
 from transfer.control.curve import choose_threshold
 from transfer.control.reflex import ReflexDef
@@ -61,14 +60,6 @@ def sweep(tmp_path_factory):
     return tracker, data, tmp
 
 
-def _hand(values):
-    n = len(values)
-    mean = sum(values) / n
-    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
-    half = stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)
-    return mean, mean - half, mean + half
-
-
 def test_one_cell_per_threshold_and_the_random_reflex_names_its_reference_threshold(sweep):
     tracker, _, _ = sweep
     ep = episodes_table(control_runs(tracker.uri, SWEEP))
@@ -88,7 +79,7 @@ def test_the_curve_is_the_paired_mean_over_seeds_and_the_rule_picks_by_a_plain_s
         d = [data["none", s]["control/collisions_first_min"] - data[tau, s]["control/collisions_first_min"]
              for s in SEEDS]
         np.testing.assert_allclose([curve.loc[tau, k] for k in ("avoided_first_min", "avoided_first_min_ci_low",
-                                                                 "avoided_first_min_ci_high")], _hand(d), rtol=1e-12)
+                                                                 "avoided_first_min_ci_high")], t_interval_by_hand(d), rtol=1e-12)
         fa = [data[tau, s]["control/false_alarms_per_min"] for s in SEEDS]
         np.testing.assert_allclose(curve.loc[tau, "false_alarms_per_min"], sum(fa) / len(fa), rtol=1e-12)
         means[tau] = (sum(d) / len(d), sum(fa) / len(fa))

@@ -120,7 +120,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     domains = df[df.arm != BASELINE].groupby(["setting", "arm"]).sim_domain.nunique().to_dict()
     # how each arm's settings were chosen (transfer.report.protocol): by the rule, or fixed; flag the unselected
     # settings a cell's runs differ in
-    chosen = protocol.chosen_on(df, hps, CELL_COLS, RULE_TEXT["loo"].split(":")[0])
+    chosen = protocol.chosen_on(df, hps, CELL_COLS)
     for row in chosen:
         row["key"] = cell_key(row["arm"], row["learner"], row["setting"], row["sim_domain"], n_settings,
                               domains.get((row["setting"], row["arm"]), 1) > 1)

@@ -24,7 +24,9 @@ from typing import Sequence
 
 import pandas as pd
 
-__all__ = ["arm_settings", "chosen_on", "differences", "PER_FOLD"]
+__all__ = ["arm_settings", "chosen_on", "differences", "PER_FOLD", "LOO"]
+
+LOO = "leave one log out (chosen on the other real logs)"  # what the headline rule chose a swept setting on
 
 PREFIXES = ("learner.", "adviser.", "reflex.")
 PER_FOLD = ("adviser.logs", "adviser.logs_loo")  # the protocol varies them per leave-one-out fold
@@ -59,7 +61,7 @@ def _values(g: pd.DataFrame, setting: str) -> list[str]:
     return sorted({str(v) for v in col if not (isinstance(v, float) and pd.isna(v)) and v is not None})
 
 
-def chosen_on(runs: pd.DataFrame, hps: Sequence[str], cell_cols: Sequence[str], rule_text: str) -> list[dict]:
+def chosen_on(runs: pd.DataFrame, hps: Sequence[str], cell_cols: Sequence[str], rule_text: str = LOO) -> list[dict]:
     """Per cell: ``{cell columns..., "selected": {hp: rule_text}, "fixed": {setting: value},
     "unselected_varying": {setting: [values]}}`` over ``runs`` (the counted runs, one per point)."""
     hps = list(hps)
