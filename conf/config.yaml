@@ -7,6 +7,7 @@ defaults:
   - tracking: sqlite
   - adviser: none
   - experiment: pulses_boosting
+  - grid: null  # grid=bank | safe: a declared grid the report selects from leave-one-log-out (conf/grid/)
   - override hydra/help: app
   - override hydra/sweeper: covering
   - _self_

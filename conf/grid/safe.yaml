@@ -1,0 +1,16 @@
+# @package _global_
+# grid=safe: the declared grid of the safe arm (python -m transfer.app -m ... grid=safe): the bank's grid (grid=bank,
+# whose comment says why these values) jointly with the prior weight on learning from scratch.  Leave-one-log-out
+# selects them all together per scored log, with learner.alpha.  Declared 2026-12-25, before any run of it was read.
+#   scratch_prior  0.5: the uniform prior; 0.9; 0.99: the default (set after looking at the five logs)
+# Fixed, with their reasons (gvf/mixture.py): the safe combination's eta = adaptive (AdaHedge: its regret to learning
+# from scratch is bounded with no rate to choose), pool = gvf (the bound holds per GVF: each prediction is safe on
+# its own), horizon = return (the loss is then exactly the error the NRMSE curves score).
+defaults:
+  - bank
+  - _self_
+hydra:
+  sweeper:
+    params:
+      adviser: safe
+      adviser.bank.scratch_prior: 0.5,0.9,0.99
