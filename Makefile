@@ -13,7 +13,7 @@ LOGS    ?=
 MAPPING ?= clemson_lightbump
 SEEDS ?= 0,1,2
 
-.PHONY: install run headline surrogate-logs create-transfer test lint-imports docs check-install test-slow bench soak ui mlflow-server real-logs real-data \
+.PHONY: install run run-grid headline surrogate-logs create-transfer test lint-imports docs check-install test-slow bench soak ui mlflow-server real-logs real-data \
         sim-tuning-logs sensitivity clean
 MLFLOW_PORT ?= 5000
 # The real Roomba logs (python -m transfer.logs fetch); offline, MIRROR=DIR_OR_URL fetches from a copy instead.
@@ -64,6 +64,21 @@ headline:
 	    $(RUN_REAL) real.path=$(RUN_LOGS) transfer.sweep=$(SWEEP) progress=false plot.enabled=false \
 	    hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS)
 	$(PY) -m transfer.report $(SWEEP) --answer $(if $(KIND),--kind $(KIND),) --title "$(TITLE)"
+
+# The headline with every setting of the bank and safe arms selected leave-one-log-out (issue 25): the arms none and
+# warm_start x RUN_ALPHAS as make run, the bank over conf/grid/bank.yaml and the safe arm over conf/grid/safe.yaml
+# (their combination rates, pools, extra hypotheses and prior weight on scratch, jointly with alpha), on the five
+# real logs; then the answer.  750 jobs: docs/transfer.md says how long.
+GRID_SWEEP ?= $(subst make-run,run-grid,$(SWEEP))
+GRID_RUN = $(PY) -m transfer.app -m experiment=lightbump_transfer real=clemson_lightbump \
+	    real.path=$$(ls $(DATA)/*.txt | paste -sd, -) transfer.sweep=$(GRID_SWEEP) progress=false plot.enabled=false \
+	    hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS)
+run-grid: real-data
+	$(GRID_RUN) adviser=none,warm_start learner.alpha=$(RUN_ALPHAS)
+	$(GRID_RUN) grid=bank
+	$(GRID_RUN) grid=safe
+	$(PY) -m transfer.report $(GRID_SWEEP) --answer --kind real \
+	    --title "lightbump_transfer on the 5 real Roomba logs, bank and safe settings selected leave-one-log-out"
 
 # make run's offline fallback: a Create 2 spinning by a wall and in a corner, 46 s each as the real logs, in the
 # simulator's reality domain (its stand-in for the real robot; see docs/simulator.md).

@@ -127,8 +127,8 @@ def plot_ratios_per_log(path: Path, cells: Mapping[str, tuple], title: str = "",
     ax.axvline(1.0, color="k", ls="--", lw=1)
     ax.set_yticks(range(len(rows)), [c for c, _ in reversed(rows)])
     ax.set_ylim(-0.7, len(rows) - 0.3)
-    ax.set_xlabel("AUC(arm) / AUC(from scratch) per log, at the step size chosen leave-one-log-out (< 1: learns "
-                  "faster)\nbar: the mean over logs; line: its 95 % t-interval", fontsize=8)
+    ax.set_xlabel("AUC(arm) / AUC(from scratch) per log, at the settings selected leave-one-log-out (< 1: "
+                  "learns faster)\nbar: the mean over logs; line: its 95 % t-interval", fontsize=8)
     ax.grid(alpha=0.3, axis="x")
     handles, labels = ax.get_legend_handles_labels()
     seen = {}

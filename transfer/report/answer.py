@@ -52,8 +52,8 @@ class Answer:
     names: dict                    # log file -> short name
 
     def table(self) -> list[str]:
-        """The rows as aligned text: arm, AUC ratio (LOO step size), 95 % t-interval over logs, worst log."""
-        head = ["arm", "AUC ratio", "LOO step size", f"95 % t-interval over {self.n_logs} logs", "worst log"]
+        """The rows as aligned text: arm, AUC ratio (LOO-selected settings), 95 % t-interval over logs, worst log."""
+        head = ["arm", "AUC ratio", "LOO-selected", f"95 % t-interval over {self.n_logs} logs", "worst log"]
         body = [["none (from scratch)", f"1 (AUC {_num(self.baseline_auc)})", _hp(self.baseline_selected), "–", "–"]]
         for r in self.rows:
             ci = f"[{_num(r.ci_low)}, {_num(r.ci_high)}]" if np.isfinite(r.ci_low) else "–"
@@ -66,7 +66,7 @@ class Answer:
         return ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in [head] + body]
 
     def markdown(self) -> str:
-        lines = [f"| arm vs from scratch | AUC ratio | LOO step size | 95 % t-interval over {self.n_logs} logs | "
+        lines = [f"| arm vs from scratch | AUC ratio | LOO-selected | 95 % t-interval over {self.n_logs} logs | "
                  "worst log |",
                  "|---|---|---|---|---|",
                  f"| none (from scratch) | 1 (AUC {_num(self.baseline_auc)}) | {_hp(self.baseline_selected)} | – | – |"]

@@ -30,7 +30,8 @@ def _mean_of(df: pd.DataFrame, prefix: str) -> pd.Series:
 def with_scores(df: pd.DataFrame) -> pd.DataFrame:
     """Add per run ``auc`` (mean of ``auc_nrmse/<gvf>``), ``final`` (of ``nrmse/<gvf>``), ``jumpstart`` (of
     ``jumpstart_nrmse/<gvf>``), ``dt`` (s per step), ``learner`` (step-size rule), ``log_role`` and the
-    hyperparameters as numbers (``learner.alpha``, ``learner.lam``)."""
+    hyperparameters (``stats.HYPERPARAMETERS``: numbers, texts, None where a run did not record one; a list setting
+    as its text, :func:`list_setting`)."""
     out = df.assign(auc=_mean_of(df, "metrics.auc_nrmse/"), final=_mean_of(df, "metrics.nrmse/"),
                     jumpstart=_mean_of(df, "metrics.jumpstart_nrmse/"),
                     dt=df["metrics.real/dt_s"] if "metrics.real/dt_s" in df else np.nan)
@@ -40,8 +41,41 @@ def with_scores(df: pd.DataFrame) -> pd.DataFrame:
         "real").replace("", "real").astype(str)
     for h in stats.HYPERPARAMETERS:
         col = f"params.{h}"
-        out[h] = pd.to_numeric(df[col], errors="coerce") if col in df else np.nan
+        if h in stats.LIST_SETTINGS:
+            out[h] = list_setting(df, h)
+        elif col in df:
+            num = pd.to_numeric(df[col], errors="coerce")
+            # a number column stays numeric (NaN: not recorded); one with texts (eta = adaptive) is kept as values
+            out[h] = num if num.notna().sum() == df[col].notna().sum() else pd.Series(
+                [stats.hp_value(x) for x in df[col]], index=df.index, dtype=object)
+        else:
+            out[h] = np.nan
     return out
+
+
+def list_setting(df: pd.DataFrame, setting: str) -> pd.Series:
+    """A list setting of each run as one text, from its flattened params (``params.adviser.bank.also.0.arena`` ...):
+    its items in order, each its values in key order (``key=value`` for a dotted setting) joined by ``·``, items by
+    ``; `` -- ``box_room·spin_constant; box_room·wander; wander``; ``none`` for an empty list (logged as ``[]``);
+    None where a run recorded neither (the arm ``none`` logs no adviser settings)."""
+    prefix, whole = f"params.{setting}.", f"params.{setting}"
+    cols = [c for c in df.columns if c.startswith(prefix)]
+    parsed = [(c, c[len(prefix):].split(".", 1)) for c in cols]
+    items = sorted({int(i) for _, (i, *_) in parsed if i.isdigit()})
+
+    def text(row):
+        out = []
+        for i in items:
+            kv = sorted((rest[0] if rest else "", row[c]) for c, (j, *rest) in parsed
+                        if j == str(i) and stats.has_value(row[c]))
+            if kv:
+                out.append("·".join(str(v) if k in ("arena", "behaviour", "") else f"{k}={v}" for k, v in kv))
+        if out:
+            return "; ".join(out)
+        v = row.get(whole)
+        return None if not stats.has_value(v) else "none" if str(v).strip() in ("[]", "") else str(v)
+    cols += [whole] if whole in df else []
+    return pd.Series([text(r) for _, r in df[cols].iterrows()] if cols else None, index=df.index, dtype=object)
 
 
 def cell_key(arm: str, learner: str, setting: str, domain: str, n_settings: int, split: bool) -> str:
@@ -54,14 +88,19 @@ def cell_key(arm: str, learner: str, setting: str, domain: str, n_settings: int,
 
 
 def _hp_text(sel: pd.DataFrame, hps) -> str:
-    """The selected values of a cell over its logs (``alpha=0.1..0.3``); "–" where nothing was selected."""
-    if hps and not any(np.isfinite(x) for h in hps for x in sel[h]):
+    """The selected values of a cell over its logs (``alpha=0.1..0.3``, ``eta=10|adaptive``); "–" where nothing was
+    selected."""
+    if hps and not any(stats.has_value(x) for h in hps for x in sel[h]):
         return "–"
     parts = []
     for h in hps:
-        v = sorted(set(float(x) for x in sel[h] if np.isfinite(x)))
-        name = h.split(".")[-1]
-        parts.append(f"{name}={v[0]:g}" if len(v) == 1 else f"{name}={v[0]:g}..{v[-1]:g}" if v else f"{name}=?")
+        v = sorted({stats.hp_value(x) for x in sel[h]} - {None}, key=lambda x: stats._order((x,)))
+        name = stats.hp_name(h)
+        if len(v) > 1 and all(isinstance(x, float) for x in v):
+            parts.append(f"{name}={v[0]:g}..{v[-1]:g}")
+        else:  # a list setting by its number of items (its text is in report.json's "selected")
+            fmt = (lambda x: x if x == "none" else str(len(x.split("; ")))) if h in stats.LIST_SETTINGS else stats.hp_fmt
+            parts.append(f"{name}={'|'.join(map(fmt, v))}" if v else f"{name}=?")
     return ", ".join(parts) or "(nothing swept)"
 
 
@@ -124,6 +163,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     for row in chosen:
         row["key"] = cell_key(row["arm"], row["learner"], row["setting"], row["sim_domain"], n_settings,
                               domains.get((row["setting"], row["arm"]), 1) > 1)
+    selected_in = {r["key"]: [h for h in hps if h in r["selected"]] for r in chosen}  # what the rule chose per cell
     for w in protocol.differences(chosen, lambda r: r["key"]):
         warnings.append(w)
         log.warning("%s", w)
@@ -137,6 +177,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     for cell, c in counts.iterrows():
         setting, arm, dom, learner = cell
         key = cell_key(arm, learner, setting, dom, n_settings, domains.get((setting, arm), 1) > 1)
+        hs = selected_in.get(key, hps)  # the settings the rule chose in this cell (not the bank's eta for none)
         s_loo = _of(sel["loo"], cell)
         s_loo_ok = s_loo[s_loo.status == stats.SCORED]
         cell_pl = _of(pl, cell)
@@ -146,7 +187,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
                "runs_finished": int(c.runs_finished), "runs_failed": int(c.runs_failed),
                "runs_running": int(c.runs_running),
                "n_logs": int(real_pl.real_log.nunique()), "n_seeds": int(real_pl.n_seeds.max()) if len(real_pl) else 0,
-               "seeds_vary": bool(real_pl.seeds_vary.any()), "selected_loo": _hp_text(s_loo, hps),
+               "seeds_vary": bool(real_pl.seeds_vary.any()), "selected_loo": _hp_text(s_loo, hs),
                "auc_nrmse": float(s_loo_ok.auc.mean()) if len(s_loo_ok) else np.nan,
                "nrmse_final": float(s_loo_ok.final.mean()) if len(s_loo_ok) else np.nan}
         entry = {"key": key, **{k: row[k] for k in ("setting", "arm", "sim_domain", "learner", "n_logs", "n_seeds",
@@ -161,8 +202,8 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
                                           for a, g in nested_pl.groupby("selection_for")}
         for rule in stats.RULES:
             s = _of(sel[rule], cell)
-            entry["selected"][rule] = {r.real_log: {h: float(r[h]) for h in hps} for _, r in s.iterrows()
-                                       if all(np.isfinite(r[h]) for h in hps) and r.status != stats.NOT_APPLICABLE}
+            entry["selected"][rule] = {r.real_log: {h: stats.hp_value(r[h]) for h in hs} for _, r in s.iterrows()
+                                       if all(stats.has_value(r[h]) for h in hs) and r.status != stats.NOT_APPLICABLE}
             entry["log_status"][rule] = {r.real_log: {"status": r.status, "detail": r.detail} for _, r in s.iterrows()}
             entry["runs_used"][rule] = {r.real_log: {"scored": list(r.scored_ids), "selection": list(r.selection_ids)}
                                         for _, r in s.iterrows()}
@@ -199,7 +240,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
             if "robot_time_saved" in tm:
                 row["time_base_s"] = tm["time_to_threshold_base_s"]["mean"]
                 row["saving_bound"] = tm["robot_time_saved"]["bound"]
-                entry["sentence"] = row["sentence"] = _sentence(row, tm, hps)
+                entry["sentence"] = row["sentence"] = _sentence(row, tm, hs)
             metrics[f"transfer/auc_ratio/{key}"] = row["auc_ratio_loo"]  # the headline, as before: LOO
         row["status"] = entry["status"] = _status(c, {rule: _of(sel[rule], cell) for rule in stats.RULES})
         expected = [] if is_base else _expected_diagnostics(arm, _of(df, cell), diag)
@@ -304,10 +345,10 @@ def _per_log_doc(real_pl, hps, pl, cell) -> dict:
             if base is not None:
                 b = base[(base.real_log == log)]
                 for h in hps:
-                    b = b[np.isclose(b[h], r[h])]
+                    b = b[np.array([stats.same_value(x, r[h]) for x in b[h]], dtype=bool)]
                 ratio = float(r.auc / b.auc.iloc[0]) if (len(b) and b.complete.iloc[0] and r.complete
                                                          and b.auc.iloc[0] > 0) else None
-            items.append({**{h: float(r[h]) for h in hps}, "auc": float(r.auc), "final": float(r.final),
+            items.append({**{h: stats.hp_value(r[h]) for h in hps}, "auc": float(r.auc), "final": float(r.final),
                           "n_seeds": int(r.n_seeds), "n_failed": int(r.n_failed), "n_running": int(r.n_running),
                           "status": r.status, "seeds_vary": bool(r.seeds_vary), "ratio": ratio})
         out[log] = items
@@ -355,7 +396,7 @@ BOUND_TEXT = {"exact": "",
 
 def _sentence(row: dict, tm: dict, hps) -> str:
     t, tb, sv = tm["time_to_threshold_s"]["mean"], tm["time_to_threshold_base_s"]["mean"], tm["robot_time_saved"]
-    sel = "LOO-selected " + "/".join(h.split(".")[-1] for h in hps) if hps else "fixed hyperparameters"
+    sel = "LOO-selected " + "/".join(stats.hp_name(h) for h in hps) if hps else "fixed hyperparameters"
     name = row["arm"] if row["learner"] == "fixed" else f"{row['arm']} ({row['learner']})"
     n_all = tm["time_to_threshold_s"]["n"]
     logs = f"{n_all} log{'s' if n_all != 1 else ''}"
@@ -386,11 +427,11 @@ def _sensitivity(real_pl: pd.DataFrame, hps) -> list:
     out = []
     others = [h for h in hps if h != "learner.alpha"]
     all_logs = set(real_pl.real_log)
-    for key, g in real_pl.groupby(["learner.alpha"] + others):
+    for key, g in real_pl.groupby(["learner.alpha"] + others, dropna=False):
         key = key if isinstance(key, tuple) else (key,)
         done = g[g.complete]
         iv = stats.interval(done.auc)
-        out.append({**dict(zip(["learner.alpha"] + others, map(float, key))), "auc": iv["mean"],
+        out.append({**dict(zip(["learner.alpha"] + others, map(stats.hp_value, key))), "auc": iv["mean"],
                     "ci_low": iv["ci_low"], "ci_high": iv["ci_high"], "n_logs": iv["n"],
                     "n_incomplete": int((~g.complete).sum()),
                     "complete": bool(set(done.real_log) >= all_logs and iv["n"] == len(all_logs))})

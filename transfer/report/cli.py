@@ -188,7 +188,8 @@ def main(argv=None) -> int:
 def answer_lines(the, out_dir: Path) -> list[str]:
     """The end of ``--answer``: what the table is, the table, the sentence, the figure's and the report's paths."""
     lines = [f"{the.title}: AUC ratio = area under the NRMSE learning curve, arm / from scratch (below 1: learns "
-             "faster), each arm at the step size chosen leave-one-log-out", *the.table(), the.sentence]
+             "faster), each arm at its settings selected leave-one-log-out (the rest fixed by the config: report.md, "
+             "\"How each arm's settings were chosen\")", *the.table(), the.sentence]
     fig = out_dir / "ratios_per_log.png"
     if fig.exists():
         lines.append(f"figure: {dashboard.rel_path(fig)}  (the ratio per arm and log)")

@@ -56,7 +56,7 @@ def zero_shot_per_log(s_loo: pd.DataFrame, r_loo: pd.DataFrame, by_id: pd.DataFr
     out = []
     for _, s in s_loo.sort_values("real_log").iterrows():
         ids = list(s.run_ids) if s.status == stats.SCORED else []
-        row = {"real_log": s.real_log, "status": s.status, **{h: float(s[h]) for h in hps}, "n_runs": len(ids)}
+        row = {"real_log": s.real_log, "status": s.status, **{h: stats.hp_value(s[h]) for h in hps}, "n_runs": len(ids)}
         missing = []
         for name in expected:
             col = diag[name]

@@ -6,7 +6,8 @@ A reported ratio is held out only as far as every setting behind it was: selecte
 runs say what each setting was (their MLflow params); this module sorts them, per cell (setting, arm, sim domain,
 learner), into
 
-* **selected**: the swept hyperparameters (``stats.swept``), chosen per scored log by the rule;
+* **selected**: the swept hyperparameters (``stats.swept``) that vary among the cell's runs, chosen per scored log by
+  the rule (a swept one that does not vary in the cell is fixed there);
 * **fixed**: an arm setting (``learner.*``, ``adviser.*``, ``reflex.*``; for the arm ``none`` only ``learner.*``, the
   adviser settings of the other arms only where they apply: ``adviser.bank.*`` for ``bank`` / ``safe``) with one value
   in all of the cell's counted runs: set by the config, not by the protocol (when it was set, and on what, the config
@@ -23,6 +24,8 @@ from __future__ import annotations
 from typing import Sequence
 
 import pandas as pd
+
+from transfer.report import stats
 
 __all__ = ["arm_settings", "chosen_on", "differences", "PER_FOLD", "LOO"]
 
@@ -71,15 +74,24 @@ def chosen_on(runs: pd.DataFrame, hps: Sequence[str], cell_cols: Sequence[str], 
         row = dict(zip(cell_cols, key))
         arm = str(row.get("arm", ""))
         fixed, varying = {}, {}
+        # a swept setting is selected in the cells where it varies; in the others it is fixed (the bank's eta in the
+        # runs of arm none); a list setting's flattened items (adviser.bank.also.0.arena) go with it
+        selected = [h for h in hps if h in g and g[h].map(stats.hp_value).nunique(dropna=True) > 1]
+        lists = [h for h in hps if h in stats.LIST_SETTINGS]
+        for h in lists:
+            if h not in selected and h in g and _applies(h, arm):
+                vals = sorted({str(v) for v in g[h] if stats.has_value(v)})
+                if len(vals) == 1:
+                    fixed[h] = vals[0]
         for s in arm_settings(g, arm):
-            if s in hps:
+            if s in selected or any(s.startswith(h + ".") for h in lists):
                 continue
             vals = _values(g, s)
             if len(vals) == 1:
                 fixed[s] = vals[0]
             elif len(vals) > 1:
                 varying[s] = vals
-        row.update({"selected": {h: rule_text for h in hps}, "fixed": fixed, "unselected_varying": varying})
+        row.update({"selected": {h: rule_text for h in selected}, "fixed": fixed, "unselected_varying": varying})
         out.append(row)
     return out
 

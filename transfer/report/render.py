@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import logging
+import textwrap
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from transfer.infra.plots import plot_ratios_per_log, plot_zero_shot_vs_ratio
+from transfer.report import stats
 from transfer.report.answer import answer, figure_points, provenance
 from transfer.report.build import OUTCOME_TEXT, RULE_TEXT
 from transfer.report.diagnostics import ZERO_SHOT
@@ -220,7 +222,8 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
         ax.set_ylabel("NRMSE (mean over GVFs)")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
-        ax.set_title(f"{title}: learning curves at the LOO-selected values, mean and 95 % band over logs", fontsize=10)
+        ax.set_title(textwrap.fill(f"{title}: learning curves at the LOO-selected values, mean and 95 % band over "
+                                   "logs", 90, break_on_hyphens=False), fontsize=10)
         fig.tight_layout()
         files.append(out_dir / "learning_curves.png")
         fig.savefig(files[-1], dpi=110)
@@ -229,7 +232,8 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
     if sens:
         fig, ax = plt.subplots(figsize=(10, 4.8))
         for key, pts in sorted(sens.items()):
-            pts = sorted(pts, key=lambda p: p["learner.alpha"])
+            pts, over = _profile(pts)
+            key = f"{key} (best over {', '.join(over)})" if over else key
             a = np.array([p["learner.alpha"] for p in pts])
             m = np.array([p["auc"] for p in pts])
             lo = np.array([p["ci_low"] for p in pts], dtype=float)
@@ -242,7 +246,7 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
         ax.set_ylabel("AUC of NRMSE, mean over real logs")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
-        ax.set_title(f"{title}: parameter sensitivity, 95 % t-band over logs", fontsize=10)
+        ax.set_title(textwrap.fill(f"{title}: parameter sensitivity, 95 % t-band over logs", 90, break_on_hyphens=False), fontsize=10)
         fig.tight_layout()
         files.append(out_dir / "sensitivity.png")
         fig.savefig(files[-1], dpi=110)
@@ -250,7 +254,7 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
     points = figure_points(the)
     if points:
         files.append(plot_ratios_per_log(out_dir / "ratios_per_log.png", points,
-                                         f"{title}: AUC ratio per log at the step size chosen leave-one-log-out",
+                                         f"{title}: AUC ratio per log at the LOO-selected settings",
                                          provenance(command or f"python -m transfer.report {title}",
                                                     doc.get("code_versions", {}))))
     sub = df[(df.arm != BASELINE) | (df.learner != "fixed")]
@@ -298,6 +302,21 @@ def _chosen_on_lines(doc: dict) -> list[str]:
     return out + [""]
 
 
+def _profile(pts: list) -> tuple[list, list]:
+    """Sensitivity points along alpha: where other settings were swept too (the bank's grid), the best point per alpha
+    (the lowest mean AUC among those with one), and the short names of the settings it is the best over."""
+    over = sorted({stats.hp_name(h) for p in pts for h in p
+                   if h.startswith(("learner.", "adviser.")) and h != "learner.alpha"
+                   and len({stats.hp_value(q.get(h)) for q in pts}) > 1})
+    best = {}
+    for p in pts:
+        a, auc = p["learner.alpha"], p["auc"]
+        score = auc if auc is not None and np.isfinite(auc) else np.inf
+        if a not in best or score < best[a][0]:
+            best[a] = (score, p)
+    return [best[a][1] for a in sorted(best)], over
+
+
 def _best_table(doc: dict, swept) -> pd.DataFrame | None:
     """Per cell the value with the lowest mean AUC over the real logs, among the values complete on every one of the
     cell's real logs (a value that failed on one log is not a candidate)."""
@@ -311,10 +330,10 @@ def _best_table(doc: dict, swept) -> pd.DataFrame | None:
         n_out = len(pts) - len(full)
         if full:
             b = min(full, key=lambda p: p["auc"])
-            rows.append({"cell": key, **{h.split(".")[-1]: b.get(h) for h in swept}, "auc_nrmse": b["auc"],
+            rows.append({"cell": key, **{stats.hp_name(h): b.get(h) for h in swept}, "auc_nrmse": b["auc"],
                          "ci_low": b["ci_low"], "ci_high": b["ci_high"], "n_logs": b["n_logs"],
                          "values_left_out": n_out})
         else:
-            rows.append({"cell": key, **{h.split(".")[-1]: np.nan for h in swept}, "auc_nrmse": np.nan,
+            rows.append({"cell": key, **{stats.hp_name(h): np.nan for h in swept}, "auc_nrmse": np.nan,
                          "ci_low": np.nan, "ci_high": np.nan, "n_logs": 0, "values_left_out": n_out})
     return pd.DataFrame(rows) if rows else None

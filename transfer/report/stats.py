@@ -5,7 +5,8 @@ Input: one row per counted run (``transfer.report.runs_table`` + scores: the lat
 status), with ``run_id``, ``status`` (MLflow's), the cell columns ``setting``, ``arm``, ``sim_domain``, ``learner``
 (the step-size rule: ``fixed`` or ``autostep``), the log columns ``log_role`` (``real``: a robot log that is scored;
 ``sim``: a simulated session used only to choose hyperparameters) and ``real_log``, ``seed``, the swept
-hyperparameters (``learner.alpha``, ``learner.lam``; detected: a column is swept when it takes more than one value),
+hyperparameters (:data:`HYPERPARAMETERS`: ``learner.alpha``, ``learner.lam`` and the bank's combination settings,
+numbers or texts; detected: a column is swept when it takes more than one value),
 the scores ``auc`` (mean over the run's GVFs of the area under the NRMSE curve), ``final`` (NRMSE over the second half
 of the log) and ``jumpstart`` (NRMSE over the first ``transfer.jumpstart_s``), and the calibration tags
 (optional, defaults in brackets): ``calibration_mode`` (``none``|``loo``|``all`` [none]), ``calibration_logs`` (the
@@ -65,10 +66,20 @@ from gvf.evaluation import mean_ci
 
 __all__ = ["CELL", "HYPERPARAMETERS", "RULES", "OUTCOMES", "NESTED_FIX", "LeakageError", "run_state", "swept",
            "per_log", "select", "ratios", "interval", "time_to_threshold", "robot_time_saved", "saving_bound",
-           "smooth", "baseline_of", "hp_text"]
+           "smooth", "baseline_of", "hp_text", "hp_value", "has_value", "same_value", "hp_name", "hp_fmt",
+           "LIST_SETTINGS"]
 
 CELL = ["setting", "arm", "sim_domain", "learner"]
-HYPERPARAMETERS = ("learner.alpha", "learner.lam")
+#: The settings the rule can select, each scored log's values chosen together: the real GVFs' step size and trace
+#: decay, and the bank's and the safe arm's combination settings (their declared grids: conf/grid/).  One is *swept*
+#: -- selected -- when it takes two or more values among the counted runs (:func:`swept`); else it is fixed.
+HYPERPARAMETERS = ("learner.alpha", "learner.lam",
+                   "adviser.bank.combine.eta", "adviser.bank.combine.pool", "adviser.bank.combine.horizon",
+                   "adviser.bank.combine.half_life", "adviser.bank.safe.eta", "adviser.bank.safe.pool",
+                   "adviser.bank.safe.horizon", "adviser.bank.safe.half_life", "adviser.bank.scratch_prior",
+                   "adviser.bank.also")
+#: A list-valued setting: MLflow holds it flattened (``adviser.bank.also.0.arena`` ...); the report keys it by text.
+LIST_SETTINGS = ("adviser.bank.also",)
 RULES = ("loo", "sim", "oracle")
 BASELINE_ARM = "none"
 SCORES = ("auc", "final", "jumpstart")
@@ -159,19 +170,62 @@ def per_log(runs: pd.DataFrame, hps: Sequence[str]) -> pd.DataFrame:
                                                              "nested_needed"])
 
 
+def hp_value(x):
+    """A hyperparameter's value as the report keys it: None where a run did not record it, a float for a number
+    (MLflow keeps params as text: ``"0.3"`` is 0.3), else the text (``adaptive``, ``gvf``; a null setting, logged as
+    ``None``, is ``null``)."""
+    if x is None or (isinstance(x, (float, np.floating)) and math.isnan(x)):
+        return None
+    if isinstance(x, (bool, np.bool_)):
+        return str(bool(x)).lower()
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        t = str(x)
+        return "null" if t == "None" else t or None
+    return v if math.isfinite(v) else str(x)
+
+
+def has_value(x) -> bool:
+    return hp_value(x) is not None
+
+
+def same_value(a, b) -> bool:
+    """Two hyperparameter values are one configuration's: equal numbers (to rounding) or equal texts."""
+    a, b = hp_value(a), hp_value(b)
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
+
+
+def hp_name(h: str) -> str:
+    """The short name a table shows: ``alpha``, ``lam``, ``eta`` (the bank's combination), ``safe.eta``,
+    ``scratch_prior``, ``also`` (the extra hypotheses)."""
+    for prefix in ("learner.", "adviser.bank.combine.", "adviser.bank."):
+        if h.startswith(prefix):
+            return h[len(prefix):]
+    return h.split(".")[-1]
+
+
+def hp_fmt(v) -> str:
+    v = hp_value(v)
+    return "?" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
+
+
 def _key(row, hps) -> tuple:
     """A configuration's hyperparameter values as a hashable tuple (None for a value a run did not record)."""
-    return tuple(None if not np.isfinite(float(row[h])) else float(row[h]) for h in hps)
+    return tuple(hp_value(row[h]) for h in hps)
 
 
 def _order(k: tuple):
-    return tuple((v is None, v if v is not None else 0.0) for v in k)
+    """Sorted configurations: numbers before texts before missing values (ties of the rule go to the first)."""
+    return tuple((v is None, isinstance(v, str), v if isinstance(v, float) else 0.0, v if isinstance(v, str) else "")
+                 for v in k)
 
 
 def hp_text(choice: tuple, hps) -> str:
     """``alpha=0.3, lam=0.9`` (``(nothing swept)`` for none)."""
-    return ", ".join(f"{h.split('.')[-1]}={'?' if v is None else f'{v:g}'}" for h, v in zip(hps, choice)) \
-        or "(nothing swept)"
+    return ", ".join(f"{hp_name(h)}={hp_fmt(v)}" for h, v in zip(hps, choice)) or "(nothing swept)"
 
 
 def _pick(pool: pd.DataFrame, logs: Sequence[str], hps) -> tuple:
