@@ -81,7 +81,7 @@ def test_live_reflex_reaches_the_robot_and_replays_to_the_same_decisions(virtual
     names, Y, _ = _replay(cfg, Path(s["capture"]))
     live = pd.read_parquet(predictions_path(s["capture"]))[[f"pred/{n}" for n in names]].to_numpy()
     assert live.shape == Y.shape
-    np.testing.assert_allclose(Y, live, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(Y, live, rtol=0, atol=1e-9)  # to rounding: a batch learned behind sums in another order
     # the robot had not closed a bumper when the reflex first fired, nor for the next second: it kept off the wall
     from irobot.logs import load_log
 

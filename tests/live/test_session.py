@@ -48,7 +48,8 @@ def test_live_session_counts_match_and_the_capture_replays_to_the_same_predictio
     names, Y = replay(cfg, Path(s["capture"]))
     L = live[[f"pred/{n}" for n in names]].to_numpy()
     assert np.isfinite(L).all() and L.shape == Y.shape == (s["steps"], 24)
-    np.testing.assert_allclose(L, Y, rtol=0, atol=1e-12)
+    # to rounding: a learner that fell behind learns a batch in one chunked update, summed in another order
+    np.testing.assert_allclose(L, Y, rtol=0, atol=1e-9)
     assert np.abs(L[-1]).max() > 0.01  # it learned something
     # MLflow: tags, batched per-step points of the headline GVFs, the capture as artifact
     client = MlflowClient(s["tracking_uri"])

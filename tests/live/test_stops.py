@@ -103,10 +103,12 @@ def test_a_bump_stops_the_robot_within_a_frame_period_however_far_behind_learnin
     # the learner really was far behind when the bump came, and caught up afterwards: every frame learned
     assert s["max_backlog_frames"] >= 10
     assert s["frames"] == s["steps"] == stats["frames_sent"] == seen["returned"] - 2  # 2: warm-up
-    # the predictions, learned in catch-up batches, are the offline replay's
+    # the predictions, learned in catch-up batches, are the offline replay's: to rounding, since a batch's chunked
+    # update sums in another order than the replay's chunks (seen: 1.0e-12 on a value of 0.23 after 38 steps); a
+    # frame learned twice or skipped moves them by far more than 1e-9
     live = pd.read_parquet(predictions_path(s["capture"]))
     names, Y = replay(cfg, Path(s["capture"]))
-    np.testing.assert_allclose(live[[f"pred/{n}" for n in names]].to_numpy(), Y, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(live[[f"pred/{n}" for n in names]].to_numpy(), Y, rtol=0, atol=1e-9)
 
 
 @pytest.mark.slow  # 14 s: a realtime session killed twice
@@ -172,7 +174,8 @@ def test_a_learning_error_during_the_drain_saves_everything_and_fails_the_run(vi
     live = pd.read_parquet(predictions_path(capture))
     assert len(live) == learned
     names, Y = replay(cfg, capture)
-    np.testing.assert_allclose(live[[f"pred/{n}" for n in names]].to_numpy(), Y[:learned], rtol=0, atol=1e-12)
+    # to rounding, as in the test above
+    np.testing.assert_allclose(live[[f"pred/{n}" for n in names]].to_numpy(), Y[:learned], rtol=0, atol=1e-9)
     assert Path(str(capture) + ".config.yaml").exists()
     saved = json.loads(Path(str(capture) + ".summary.json").read_text())
     assert saved["status"] == "FAILED" and "injected learning failure" in saved["reason"]
