@@ -98,10 +98,15 @@ def _hp_text(sel: pd.DataFrame, hps) -> str:
         name = stats.hp_name(h)
         if len(v) > 1 and all(isinstance(x, float) for x in v):
             parts.append(f"{name}={v[0]:g}..{v[-1]:g}")
-        else:  # a list setting by its number of items (its text is in report.json's "selected")
-            fmt = (lambda x: x if x == "none" else str(len(x.split("; ")))) if h in stats.LIST_SETTINGS else stats.hp_fmt
+        else:
+            fmt = _n_items if h in stats.LIST_SETTINGS else stats.hp_fmt
             parts.append(f"{name}={'|'.join(map(fmt, v))}" if v else f"{name}=?")
     return ", ".join(parts) or "(nothing swept)"
+
+
+def _n_items(text: str) -> str:
+    """A list setting's value (``list_setting``) by its number of items; its text is in report.json's "selected"."""
+    return text if text == "none" else str(len(text.split("; ")))
 
 
 class Curves:

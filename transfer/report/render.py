@@ -222,8 +222,8 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
         ax.set_ylabel("NRMSE (mean over GVFs)")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
-        ax.set_title(textwrap.fill(f"{title}: learning curves at the LOO-selected values, mean and 95 % band over "
-                                   "logs", 90, break_on_hyphens=False), fontsize=10)
+        ax.set_title(_wrap(f"{title}: learning curves at the LOO-selected values, mean and 95 % band over logs"),
+                     fontsize=10)
         fig.tight_layout()
         files.append(out_dir / "learning_curves.png")
         fig.savefig(files[-1], dpi=110)
@@ -246,7 +246,7 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
         ax.set_ylabel("AUC of NRMSE, mean over real logs")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
-        ax.set_title(textwrap.fill(f"{title}: parameter sensitivity, 95 % t-band over logs", 90, break_on_hyphens=False), fontsize=10)
+        ax.set_title(_wrap(f"{title}: parameter sensitivity, 95 % t-band over logs"), fontsize=10)
         fig.tight_layout()
         files.append(out_dir / "sensitivity.png")
         fig.savefig(files[-1], dpi=110)
@@ -300,6 +300,11 @@ def _chosen_on_lines(doc: dict) -> list[str]:
         var = "; ".join(f"**`{k}`** ∈ {{{', '.join(v)}}}" for k, v in c["unselected_varying"].items()) or "–"
         out.append(f"| {key} | {sel} | {short(c['fixed'])} | {var} |")
     return out + [""]
+
+
+def _wrap(title: str) -> str:
+    """A figure title on lines of at most 90 characters (a long sweep title ran off the figure), words kept whole."""
+    return textwrap.fill(title, 90, break_on_hyphens=False)
 
 
 def _profile(pts: list) -> tuple[list, list]:
