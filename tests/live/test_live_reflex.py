@@ -98,8 +98,12 @@ def test_bumps_do_not_stop_a_closed_loop_session_but_cliffs_do(virtual_create, l
     stats = vc.stop()
     assert (end.exit_code, end.status) == (0, "FINISHED"), end.reason  # the bump did not stop it ...
     assert stats["bump_frames_sent"] == 3
-    dec = pd.read_csv(decisions_path(end.summary["capture"]))  # ... the behaviour backed off from it
-    assert (dec["action"].iloc[150:200] == 1).any() and not (dec["action"].iloc[:150] == 1).any()
+    # ... the behaviour backed off from it: it decided to and the command was written.  What the rows carry as sent
+    # ("action") depends on timing here: frames come faster than real time, so a late decision's row carries the
+    # command already in effect (see transfer.live.control); the decision and its write do not.
+    dec = pd.read_csv(decisions_path(end.summary["capture"]))
+    back = dec["decided_action"] == 1
+    assert (back.iloc[150:200] & (dec["wrote"].iloc[150:200] == 1)).any() and not back.iloc[:150].any()
     vc2 = virtual_create("realtime=false", "arena=tape_floor", name="tape")
     cfg2 = live_cfg("experiment=reflex_control", "adviser=none", "reflex=none", "behaviour=wander",
                     f"port={vc2.port}", "duration_s=30", f"out={tmp_path}/tape.oi", "max_backlog_s=60")
