@@ -14,7 +14,8 @@ Off-policy GVFs (a question about a target policy pi other than the behaviour mu
 about the behaviour, not pi (and may diverge).  Row t of the column is the ratio of the action that led from step t - 1
 to step t (the log's convention: row t's ``action`` and ``mu`` belong to that transition), so the update on
 phi_{t-1} -> phi_t with cumulant c_t takes rho from row t, as it takes c_t.  Frozen layers (alpha = 0) only predict
-and need no rho; mixture layers (Hedge: on-policy bootstrapped targets) refuse off-policy groups.
+and need no rho; a mixture layer (Hedge) of off-policy GVFs reads rho too: it weights each target's loss by the
+importance-sampling ratio of the trajectory that made it (``gvf.mixture``, "Off-policy GVFs").
 
 Ranges for tile coding: a feature signal without explicit ``low``/``high`` takes the range of the recorded signal
 (``signal_ranges``) or, for a GVF output, the range its prediction can take: the target's range times
@@ -330,7 +331,8 @@ class Topology:
         return members
 
     def _check_policies(self, li: int, L: LayerDef) -> None:
-        """Off-policy groups: their rho column is recorded; a layer that learns them is GTD(lambda); no mixture."""
+        """Off-policy groups: their rho column is recorded; a layer that learns them is GTD(lambda); a mixture of them
+        weights its losses by rho (``gvf.mixture``)."""
         off = [g for g in L.groups if g.rho is not None]
         if not off:
             return
@@ -338,13 +340,12 @@ class Topology:
             gw = f"topology: layer '{L.name}' group '{g.name}'"
             if not isinstance(g.rho, str) or not g.rho:
                 raise TopologyError(f"{gw}: rho must name a recorded column of importance-sampling ratios, got {g.rho!r}")
-            if g.rho not in self.recorded and self._learns_off_policy(li):  # a frozen layer only predicts
+            if g.rho not in self.recorded and self.reads_rho(li):  # a frozen layer only predicts
                 raise TopologyError(f"{gw}: its rho column '{g.rho}' is not a recorded signal (recorded signals: "
                                     f"{self.recorded})")
         g = off[0]
         if L.mixture is not None:
-            raise TopologyError(f"topology: mixture layer '{L.name}' group '{g.name}' is off-policy (rho '{g.rho}'): "
-                                f"a mixture's bootstrapped targets are on-policy; combine on-policy GVFs only")
+            return  # Hedge takes rho_t; it learns no weights of features, so no learner to check
         lr = self.layer_learners[li]
         if lr.algorithm != "gtd" and np.any(np.asarray(lr.alpha, dtype=float) != 0):
             raise TopologyError(f"topology: layer '{L.name}' group '{g.name}' asks an off-policy question (rho column "
@@ -463,9 +464,13 @@ class Topology:
         """The recorded signals the topology reads (features and targets), sorted."""
         used = {fs.name for L in self.layers if L.mixture is None for fs in L.features.signals if fs.name in self.recorded}
         used |= {g.target for g in self.gvfs if g.target in self.recorded}
-        used |= {g.rho for li, L in enumerate(self.layers) if self._learns_off_policy(li) for g in L.groups
+        used |= {g.rho for li, L in enumerate(self.layers) if self.reads_rho(li) for g in L.groups
                  if g.rho is not None}
         return sorted(used)
+
+    def reads_rho(self, li: int) -> bool:
+        """Layer ``li`` reads its groups' rho columns: it learns off-policy, or it is a mixture of off-policy GVFs."""
+        return self._learns_off_policy(li) or (self.layers[li].mixture is not None and self.off_policy(li))
 
     def _learns_off_policy(self, li: int) -> bool:
         """Layer ``li`` learns (not a mixture, alpha not all 0) and has off-policy groups: it reads rho."""
@@ -562,7 +567,7 @@ class OnlineRun:
             recorded_targets = table is not None and not any(nm in col for nm in targets)
             self._cum_rows.append(np.stack([table[nm] for nm in targets], axis=1) if recorded_targets else None)
         # off-policy layers that learn: per GVF its rho column (None: on-policy, rho = 1); with a table, the rows
-        self._rho_cols = [[topo.gvfs[j].rho for j in topo.layer_gvfs[li]] if topo._learns_off_policy(li) else None
+        self._rho_cols = [[topo.gvfs[j].rho for j in topo.layer_gvfs[li]] if topo.reads_rho(li) else None
                           for li in range(len(topo.layers))]
         self._rho_rows = [None if cols is None or table is None else
                           np.stack([np.asarray(table[n], dtype=np.float64) if n is not None else
@@ -627,7 +632,8 @@ class OnlineRun:
         for li, h in enumerate(self.hordes):
             if self._mixing[li]:
                 c = self._cumulant(li, values, y) if self.t > 0 else None
-                y[self._members[li]] = h.step(y[self._mix_idx[li]], c)  # Hedge: yhat_t from the members' y_t
+                rho = self._rho(li, values) if self.t > 0 else None  # off-policy: rho_t of t-1 -> t, per GVF
+                y[self._members[li]] = h.step(y[self._mix_idx[li]], c, rho)  # Hedge: yhat_t from the members' y_t
                 if self.t % self._mix_every[li] == 0:
                     self._mix_log[li][0].append(self.t)
                     self._mix_log[li][1].append(h.weights.copy())

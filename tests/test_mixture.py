@@ -6,11 +6,12 @@ import pytest
 from gvf.mixture import Hedge
 
 
-def plain_hedge(Y, C, gamma, form, pools, eta, prior, horizon, half_life, scale):
+def plain_hedge(Y, C, gamma, form, pools, eta, prior, horizon, half_life, scale, R=None):
     """Y (T, N, n) members' predictions, C (T, n) cumulants (row t: the transition t-1 -> t).  Per step: the weights
     from the losses of the targets completed so far; yhat; then the targets of steps s = t - h_j, with
     G_s = sum_{k<h} gamma^k b c_{s+k+1} + gamma^h yhat_{s+h}, each member's loss (y_s - G_s)^2 / v, summed per pool,
-    old losses discounted by 2^(-1/half_life) per step."""
+    old losses discounted by 2^(-1/half_life) per step.  R (T, n): off-policy ratios rho_t of the transition t-1 -> t;
+    each loss is then weighted by W_s = prod_{k=1}^{h} rho_{s+k}."""
     T, N, n = Y.shape
     b = np.ones(n) if form == "cumulative" else 1 - gamma
     h = np.rint(1 / (1 - gamma)).astype(int) if horizon == "timescale" else np.full(n, horizon)
@@ -36,8 +37,12 @@ def plain_hedge(Y, C, gamma, form, pools, eta, prior, horizon, half_life, scale)
             if s < 0:
                 continue
             G = sum(gamma[j] ** k * b[j] * C[s + k + 1, j] for k in range(h[j])) + gamma[j] ** h[j] * out[t, j]
+            W = 1.0
+            if R is not None:
+                for k in range(1, h[j] + 1):
+                    W *= R[s + k, j]
             for i in range(N):
-                inc[i, pools[j]] += (Y[s, i, j] - G) ** 2 / scale[j]
+                inc[i, pools[j]] += W * (Y[s, i, j] - G) ** 2 / scale[j]
         L = decay * L + inc
     return out
 
@@ -61,6 +66,61 @@ def test_equals_the_plain_loop(pool_kind, horizon, half_life, form):
     ref = plain_hedge(Y, C, gamma, form, pools, 3.0, prior, horizon, half_life, scale)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
     assert hd.weights.shape == (N, max(pools) + 1)
+
+
+@pytest.mark.parametrize("pool_kind,horizon", [("all", "timescale"), ("gvf", 3)])
+def test_off_policy_equals_the_plain_loop(pool_kind, horizon):
+    """Off-policy: each target's loss weighted by the product of the ratios over its window (0 where the behaviour
+    took an action the target policy never takes, 1/mu where it took the target's)."""
+    rng = np.random.default_rng(11)
+    T, N = 300, 3
+    gamma = np.array([0.5, 0.875, 0.75, 0.9])
+    n = gamma.size
+    pools = {"gvf": [0, 1, 2, 3], "all": [0, 0, 0, 0]}[pool_kind]
+    Y = rng.uniform(0, 1, (T, N, n))
+    C = rng.uniform(0, 1, (T, n))
+    R = np.where(rng.uniform(size=(T, n)) < 0.8, 1.0 / 0.8, 0.0)
+    R[:, 3] = 1.0  # an on-policy GVF beside the off-policy ones
+    prior = np.array([0.7, 0.2, 0.1])
+    scale = np.array([1.0, 4.0, 0.5, 2.0])
+    hd = Hedge(N, gamma, pools=pools, eta=3.0, prior=prior, horizon=horizon, scale=scale)
+    got = np.array([hd.step(Y[t], C[t] if t else None, R[t] if t else None) for t in range(T)])
+    ref = plain_hedge(Y, C, gamma, "cumulative", pools, 3.0, prior, horizon, None, scale, R)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    on = Hedge(N, gamma, pools=pools, eta=3.0, prior=prior, horizon=horizon, scale=scale)
+    plain = np.array([on.step(Y[t], C[t] if t else None) for t in range(T)])
+    assert np.abs(plain - got).max() > 1e-3  # the weighting changes something (the test can fail)
+
+
+@pytest.mark.parametrize("eta", [1.0, "adaptive"])
+def test_off_policy_weights_favour_the_target_policys_value(eta):
+    """Two actions; the target policy pi always takes a0 (cumulant 1 every step), the behaviour mu takes it with
+    probability 0.9 (cumulant 1 on a0, else 0).  Member A predicts v_pi = 1 / (1 - gamma) = 10, member B predicts
+    v_mu = 0.9 / (1 - gamma) = 9.  With h = 10 the shared target is E[G] = sum_{k<10} gamma^k E[c] + gamma^10 yhat:
+    under pi 6.51 + 0.349 yhat >= 9.65 for yhat in [9, 10] (nearer A), under mu 5.86 + 0.349 yhat <= 9.35 (nearer B).
+    So the importance-weighted combination must come to weigh A, the on-policy one B."""
+    rng = np.random.default_rng(3)
+    T, gamma = 6000, 0.9
+    a0 = rng.uniform(size=T) < 0.9
+    C = a0.astype(float)[:, None]
+    R = np.where(a0, 1.0 / 0.9, 0.0)[:, None]  # rho_t of the action of transition t-1 -> t
+    Y = np.array([[10.0], [9.0]])
+    off = Hedge(2, [gamma], eta=eta, scale=[100.0])
+    on = Hedge(2, [gamma], eta=eta, scale=[100.0])
+    for t in range(T):
+        off.step(Y, C[t] if t else None, R[t] if t else None)
+        on.step(Y, C[t] if t else None)
+    assert off.weights[0, 0] > 0.95, off.weights
+    assert on.weights[1, 0] > 0.95, on.weights
+
+
+def test_off_policy_ratios_are_checked():
+    hd = Hedge(2, [0.5])
+    hd.step(np.zeros((2, 1)))
+    with pytest.raises(ValueError, match="rho must be 1 finite ratios >= 0"):
+        hd.step(np.zeros((2, 1)), [0.0], [-1.0])
+    with pytest.raises(ValueError, match="rho"):
+        hd.step(np.zeros((2, 1)), [0.0], [1.0, 1.0])
 
 
 def test_one_member_is_passed_through():

@@ -52,6 +52,24 @@ adviser:
     lam: 0.5
     alpha: 0.1
     beta: 0.0
+  # adviser=bank | safe: a bank over ROBOT hypotheses (the gap here is the robot, not the room), one adviser each,
+  # trained in the nominal simulation with one setting changed, weighed online by how well each predicts the robot
+  # (gvf.mixture.Hedge; off-policy: each target's loss weighted by the ratio of the trajectory that made it).  Fixed
+  # on 2026-12-25 before any bank episode was run (issue 26, item 4), from what is known of the real Roombas, not
+  # from the `reality` domain's settings:
+  #   wheel speed gain (both wheels): the real Roombas ran 6-42 % faster than commanded (53-71 mm/s when told 50,
+  #     their encoders, conf/calibrate/lightbump.yaml), so 1.0 (nominal), 1.2 and 1.4 span nominal to that end;
+  #   light-bump gain: the sensors' sensitivity is unknown to within a factor, so x0.7, x1 and x1.4 of nominal
+  #     (4300), symmetric on a log scale.
+  #   3 x 3 = 9 advisers.  combine: AdaHedge (eta adaptive: the importance-weighted losses have no known scale, and it
+  #   needs no rate), one weight per adviser (pool all: a single question), targets at the question's timescale
+  #   (33 packets; the complete return would wait ~150 packets of driving forward, which the wander behaviour rarely
+  #   gives).  safe: as the prediction experiments' (prior 0.99 on learning from scratch).
+  bank:
+    scenes:
+      domain.wheels.speed_gain_*: [1.0, 1.2, 1.4]
+      domain.light_bump.gain: [3010.0, 4300.0, 6020.0]
+    combine: {eta: adaptive, pool: all, horizon: timescale}
 control:
   duration_s: 600.0
   counterfactual: true

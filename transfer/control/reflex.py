@@ -53,7 +53,7 @@ __all__ = ["ReflexDef", "Reflex", "RandomReflex", "ReflexError", "SOURCES", "KIN
            "fire_probability"]
 
 #: where the watched predictions come from: the arm's real GVFs (``real``), or its first frozen adviser (``adviser``)
-SOURCES = ("real", "adviser")
+SOURCES = ("real", "adviser", "bank")
 #: what makes it fire: the watched prediction above the threshold, or a coin (the control for firing itself)
 KINDS = ("threshold", "random")
 
@@ -71,7 +71,9 @@ class ReflexDef:
     # reflex fires on the largest of them
     predictions: List[str] = field(default_factory=list)
     threshold: float = 0.5
-    source: str = "real"  # real: the arm's real GVFs (the ones learning on this robot); adviser: adv0_<gvf>
+    # real: the arm's real GVFs (the ones learning on this robot); adviser: adv0_<gvf>; bank: bank_<gvf>, the bank
+    # arms' online combination of their frozen advisers (adviser=bank | safe)
+    source: str = "real"
     stop_s: float = 0.0
     backup_s: float = 0.3
     backup_mm_s: float = -150.0
@@ -120,8 +122,9 @@ class ReflexDef:
                 raise ReflexError(f"{where}: {key}: expected {want}, got {getattr(self, key)!r}")
 
     def watched(self) -> list[str]:
-        """The topology GVF names it reads (``adv0_`` prefixed for ``source: adviser``)."""
-        return [f"adv0_{p}" if self.source == "adviser" else p for p in self.predictions]
+        """The topology GVF names it reads (``adv0_`` prefixed for ``source: adviser``, ``bank_`` for ``bank``)."""
+        prefix = {"adviser": "adv0_", "bank": "bank_"}.get(self.source, "")
+        return [f"{prefix}{p}" for p in self.predictions]
 
 
 class Reflex:

@@ -4,7 +4,9 @@ The simulator is good enough for each scene, but no single adviser covers the sc
 wall distance must be right to ~2 cm, and it differs between logs, while the robot's own parameters are shared.  So
 the bank trains one adviser per scene hypothesis -- the product of ``scenes`` (dotted settings of the sim config,
 ``*`` for every item of a list: ``arena.walls.*.distance``) and ``arenas`` (``conf/sim/arena`` files) -- in the same
-(calibrated) robot, and the real stream decides online which hypothesis predicts it (``gvf.mixture.Hedge``).
+(calibrated) robot, and the real stream decides online which hypothesis predicts it (``gvf.mixture.Hedge``).  The
+settings may be the robot's too (``domain.*``: ``domain.wheels.speed_gain_*`` for both wheels): a bank over robot
+hypotheses, as ``experiment=reflex_control`` has, where the gap is the robot, not the scene.
 
 Beyond that grid, ``also`` lists hypotheses one by one, each a dict of an ``arena`` and/or a ``behaviour``
 (``conf/sim/behaviour`` files) and dotted settings: other behaviours and arenas than the real protocol's (a robot
@@ -19,6 +21,7 @@ arena (e.g. its wall's distance) is not a variation of another room's.
 from __future__ import annotations
 
 import copy
+import fnmatch
 import itertools
 import logging
 from dataclasses import dataclass, field
@@ -88,8 +91,9 @@ def hypothesis_label(h: dict) -> str:
 
 
 def _targets(node: dict, path: str) -> list[tuple]:
-    """(container, key) pairs a dotted path with ``*`` wildcards names in ``node``; a path that names nothing is an
-    error (a typo must not add a setting the simulator ignores)."""
+    """(container, key) pairs a dotted path with ``*`` wildcards names in ``node`` (``*`` for every item of a list; a
+    part with ``*``, ``?`` or ``[`` a pattern over a mapping's keys: ``domain.wheels.speed_gain_*``, both wheels); a
+    path that names nothing is an error (a typo must not add a setting the simulator ignores)."""
     found = [(None, node)]
     parts = path.split(".")
     for i, part in enumerate(parts):
@@ -97,6 +101,8 @@ def _targets(node: dict, path: str) -> list[tuple]:
         for _, obj in found:
             if part == "*" and isinstance(obj, list):
                 nxt += [(obj, k) for k in range(len(obj))]
+            elif isinstance(obj, dict) and any(ch in part for ch in "*?["):  # a pattern over a mapping's keys
+                nxt += [(obj, k) for k in obj if fnmatch.fnmatchcase(str(k), part)]
             elif isinstance(obj, list) and part.isdigit() and int(part) < len(obj):
                 nxt.append((obj, int(part)))
             elif isinstance(obj, dict) and part in obj:
