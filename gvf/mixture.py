@@ -70,19 +70,22 @@ combination weighs more: a constant eta = 30 pays 1/4 per step there, AdaHedge s
 against that constant eta = 30, which it replaced in ``adviser=safe``: README, "A bank of advisers and a safe arm".
 
 **Off-policy GVFs** (a question about a target policy pi other than the behaviour mu; ``step(..., rho_t)``): the
-target above is what the behaviour's trajectory gave, not what pi's would have.  Each step's loss is then weighted by
-the importance-sampling ratio of the trajectory that made its target (Precup, Sutton & Singh 2000, "Eligibility
-Traces for Off-Policy Policy Evaluation", Sec. 2; the importance-weighted losses of Auer et al. 2002's Exp3),
+target above is what the behaviour's trajectory gave, not what pi's would have.  The target is then the
+per-decision importance-sampled return (Precup, Sutton & Singh 2000, "Eligibility Traces for Off-Policy Policy
+Evaluation", Sec. 3, per-decision importance sampling),
 
-    W_{s,j} = prod_{k=1}^{h_j} rho_{s+k,j},     loss_{s,i,j} = W_{s,j} (y_{s,i,j} - G_{s,j})^2 / v_j,
+    G_{s,j} = sum_{k=0}^{h_j-1} gamma_j^k W_{s,k+1,j} b_j c_{s+k+1,j} + gamma_j^{h_j} W_{s,h_j,j} yhat_{s+h_j,j},
+    W_{s,k,j} = prod_{i=1}^{k} rho_{s+i,j},
 
 with rho_t = pi(A_{t-1} | S_{t-1}) / mu(A_{t-1} | S_{t-1}), the ratio of the action that made the transition
-t-1 -> t (as the learners take it, ``gvf.learners.gtd``).  G_{s,j} depends on the trajectory only up to s + h_j, so
-E_mu[W (y - G)^2 | S_s] = E_pi[(y - G)^2 | S_s] = (y - v_pi(S_s))^2 + Var_pi(G | S_s): the variance term is the same
-for every member (they share the target), so the expected difference of two members' losses is the difference of
-their squared errors against pi's value.  A target whose window holds an action pi never takes has W = 0 and costs
-nothing.  The losses stay >= 0 (the weights above apply as they are); the bounds above hold for them with W's range
-in the loss bound B.  ``rho_t=None`` is rho = 1: the on-policy combination, unchanged.
+t-1 -> t (as the learners take it, ``gvf.learners.gtd``): each cumulant is weighted by the ratios of the actions
+before it only.  E_mu[G | S_s] = E_pi[G | S_s] (their Thm. 1), so E_mu[(y - G)^2 | S_s] = (y - E_pi[G | S_s])^2 +
+Var_mu(G | S_s), and the variance term is the same for every member (they share the target): the expected difference
+of two members' losses is the difference of their squared errors against pi's expected target.  A bump met while
+driving forward, after which the behaviour backs off (rho = 0), still counts in full; only what follows the back-off
+is cut.  (Weighting each loss by the whole window's ratio instead, W_{s,h} (y - G)^2, is unbiased too, but every
+window in which the behaviour left pi after the event gets weight 0: on a robot that backs off every bump, almost
+every window that holds a bump.)  ``rho_t=None`` is rho = 1: the on-policy combination, unchanged.
 
 Cost per step: O(N n) for the prediction and O(H n + N n) for the targets (H the largest horizon); the adaptive rate
 adds O(N n_pools) (one log-sum-exp per pool that received a target).
@@ -112,7 +115,7 @@ class Hedge:
     Use: ``y_t = hedge.step(Y_t, c_t)`` at every step t = 0, 1, ... with the members' predictions ``Y_t`` (N, n) made
     at t and the cumulants ``c_t`` (n,) of the transition t-1 -> t (ignored at t = 0); it returns yhat_t (n,).  For
     off-policy GVFs, ``hedge.step(Y_t, c_t, rho_t)`` with the importance-sampling ratios ``rho_t`` (n,) of that
-    transition (1 for an on-policy GVF): the losses are importance weighted (module docstring).
+    transition (1 for an on-policy GVF): the targets are per-decision importance sampled (module docstring).
     """
 
     def __init__(self, n_members: int, gamma, form: str = "cumulative", pools=None, eta: float = 1.0, prior=None,
@@ -160,7 +163,7 @@ class Hedge:
         # ring buffers over the last H steps: the members' predictions and the partial returns of those steps
         self._Y = np.zeros((H, self.N, n))
         self._P = np.zeros((H, n))
-        self._W = np.ones((H, n))  # off-policy: the product of the ratios rho since each step (1 while on-policy)
+        self._W = np.ones((H, n))  # off-policy: W_{s,k}, the product of the ratios since step s (1 while on-policy)
         self.off_policy = False  # whether any rho_t was given
         self._gpow = self.gamma[None, :] ** np.arange(H)[:, None]  # gamma^age, (H, n)
         self._gamma_h = self.gamma ** self.h
@@ -214,13 +217,15 @@ class Hedge:
             ages = np.arange(min(t, self.H))
             slots = (t - 1 - ages) % self.H
             live = ages[:, None] < self.h[None, :]
-            self._P[slots] += np.where(live, self._gpow[ages] * (self.b * c)[None, :], 0.0)
+            gain = self._gpow[ages] * (self.b * c)[None, :]
             if rho_t is not None:
                 rho = np.asarray(rho_t, dtype=np.float64).reshape(-1)
                 if rho.shape != (self.n,) or np.any(~(rho >= 0)) or not np.all(np.isfinite(rho)):
                     raise ValueError(f"Hedge.step: rho must be {self.n} finite ratios >= 0, got {rho_t!r}")
                 self.off_policy = True
-                self._W[slots] *= np.where(live, rho[None, :], 1.0)  # W_s gains rho_t while t <= s + h_j
+                self._W[slots] *= np.where(live, rho[None, :], 1.0)  # W_{s,k} = W_{s,k-1} rho_{s+k}, k = t - s
+                gain = gain * self._W[slots]  # gamma^{k-1} W_{s,k} b c_{s+k}
+            self._P[slots] += np.where(live, gain, 0.0)
         self._eta = self._rate()
         self._logw = self._log_weights(self._eta)  # this step's weights, also AdaHedge's for the targets completing now
         w = np.exp(self._logw)
@@ -242,11 +247,9 @@ class Hedge:
             return
         j = np.flatnonzero(done)
         slots = s[j] % self.H
-        G = self._P[slots, j] + self._gamma_h[j] * y_t[j]
+        G = self._P[slots, j] + self._gamma_h[j] * (self._W[slots, j] * y_t[j] if self.off_policy else y_t[j])
         self.n_targets[j] += 1
         loss = (self._Y[slots, :, j].T - G[None, :]) ** 2 / self.scale[None, j]  # (N, len(j))
-        if self.off_policy:
-            loss = loss * self._W[slots, j][None, :]  # importance weighted: W_{s,j} (y - G)^2 / v_j
         inc = np.zeros((self.N, self.n_pools))
         np.add.at(inc, (slice(None), self.pools[j]), loss)
         if self.adaptive:

@@ -200,3 +200,26 @@ def test_a_safe_job_logs_the_advice_and_the_weights(compose, tmp_path):
     assert 0 <= r.data.metrics["bank/settle_s"] <= 20
     arts = {a.path for a in c.list_artifacts(r.info.run_id)}
     assert not {"bank_weights.png", "safe_weights.png"} & arts  # plot.enabled=false: the curves, no figures
+
+
+def test_robot_hypotheses_name_both_wheels_by_a_key_pattern(compose):
+    """experiment=reflex_control's bank is over robot settings: ``domain.wheels.speed_gain_*`` sets both wheels
+    (read back from the loaded simulator config), the other wheel settings stay; a pattern naming nothing is an
+    error, as a typo is."""
+    from omegaconf import OmegaConf
+
+    from sim.config import load
+
+    cfg = compose("experiment=reflex_control", "adviser=bank")
+    plan = adviser_plan(cfg, transfer_inputs(cfg).arm)
+    assert len(plan.bank.hypotheses) == 9 and plan.bank.combine.eta == "adaptive"
+    node = OmegaConf.to_container(cfg.sim, resolve=True)
+    var = OmegaConf.to_object(cfg.transfer.session_variation)
+    out, kept = apply_hypothesis(node, {"domain.wheels.speed_gain_*": 1.4, "domain.light_bump.gain": 3010.0}, var, {})
+    sim = load(dict(out, seed=0, duration_s=1.0, gui=False))
+    w = sim.domain.wheels
+    assert (w.speed_gain_left, w.speed_gain_right, sim.domain.light_bump.gain) == (1.4, 1.4, 3010.0)
+    assert (w.slip_left, w.friction) == (node["domain"]["wheels"]["slip_left"], node["domain"]["wheels"]["friction"])
+    assert [v.path for v in kept] == [v.path for v in var]  # a robot setting owns no scene variation
+    with pytest.raises(ValueError, match="'domain.wheels.nothing_\\*' is not a setting"):
+        apply_hypothesis(node, {"domain.wheels.nothing_*": 1.0}, var, {})

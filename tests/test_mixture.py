@@ -11,7 +11,8 @@ def plain_hedge(Y, C, gamma, form, pools, eta, prior, horizon, half_life, scale,
     from the losses of the targets completed so far; yhat; then the targets of steps s = t - h_j, with
     G_s = sum_{k<h} gamma^k b c_{s+k+1} + gamma^h yhat_{s+h}, each member's loss (y_s - G_s)^2 / v, summed per pool,
     old losses discounted by 2^(-1/half_life) per step.  R (T, n): off-policy ratios rho_t of the transition t-1 -> t;
-    each loss is then weighted by W_s = prod_{k=1}^{h} rho_{s+k}."""
+    the target is then per-decision importance sampled: c_{s+k+1} weighted by rho_{s+1} ... rho_{s+k+1}, the
+    bootstrap by rho_{s+1} ... rho_{s+h}."""
     T, N, n = Y.shape
     b = np.ones(n) if form == "cumulative" else 1 - gamma
     h = np.rint(1 / (1 - gamma)).astype(int) if horizon == "timescale" else np.full(n, horizon)
@@ -36,13 +37,13 @@ def plain_hedge(Y, C, gamma, form, pools, eta, prior, horizon, half_life, scale,
             s = t - h[j]
             if s < 0:
                 continue
-            G = sum(gamma[j] ** k * b[j] * C[s + k + 1, j] for k in range(h[j])) + gamma[j] ** h[j] * out[t, j]
-            W = 1.0
-            if R is not None:
-                for k in range(1, h[j] + 1):
-                    W *= R[s + k, j]
+            G, W = 0.0, 1.0
+            for k in range(h[j]):
+                W *= 1.0 if R is None else R[s + k + 1, j]
+                G += gamma[j] ** k * W * b[j] * C[s + k + 1, j]
+            G += gamma[j] ** h[j] * W * out[t, j]
             for i in range(N):
-                inc[i, pools[j]] += W * (Y[s, i, j] - G) ** 2 / scale[j]
+                inc[i, pools[j]] += (Y[s, i, j] - G) ** 2 / scale[j]
         L = decay * L + inc
     return out
 
@@ -70,8 +71,8 @@ def test_equals_the_plain_loop(pool_kind, horizon, half_life, form):
 
 @pytest.mark.parametrize("pool_kind,horizon", [("all", "timescale"), ("gvf", 3)])
 def test_off_policy_equals_the_plain_loop(pool_kind, horizon):
-    """Off-policy: each target's loss weighted by the product of the ratios over its window (0 where the behaviour
-    took an action the target policy never takes, 1/mu where it took the target's)."""
+    """Off-policy: each target per-decision importance sampled (a ratio 0 where the behaviour took an action the
+    target policy never takes, 1/mu where it took the target's)."""
     rng = np.random.default_rng(11)
     T, N = 300, 3
     gamma = np.array([0.5, 0.875, 0.75, 0.9])
@@ -112,6 +113,26 @@ def test_off_policy_weights_favour_the_target_policys_value(eta):
         on.step(Y, C[t] if t else None)
     assert off.weights[0, 0] > 0.95, off.weights
     assert on.weights[1, 0] > 0.95, on.weights
+
+
+@pytest.mark.parametrize("eta", [1.0, "adaptive"])
+def test_off_policy_a_bump_before_the_back_off_counts(eta):
+    """A robot drives forward 40 steps (rho = 1) into a bump (the cumulant 1 at the onset), then backs off 6 steps
+    (rho = 0: pi = forward never backs off), and again.  Member A predicts pi's value, gamma^(d - 1) for a bump d
+    steps ahead (0 while backing off: under pi it would not bump again); B predicts 0.  Per-decision, A's targets
+    equal its predictions: it must win.  (Had each loss been weighted by its whole window's ratio, every window
+    holding the bump would weigh 0, as the back-off follows it.)"""
+    gamma, period = 1 - 1 / 33, 46
+    T = period * 60
+    k = np.arange(T) % period  # 0..39 forward, the onset at the transition into k = 40, back off 40..45
+    C = (k == 40).astype(float)[:, None]
+    R = np.where((k >= 1) & (k <= 40), 1.0, 0.0)[:, None]  # rho_t: the action at t-1 was forward for k-1 in 0..39
+    d = 40 - k  # steps to the onset under forward
+    vA = np.where(k < 40, gamma ** (d - 1.0), 0.0)
+    hd = Hedge(2, [gamma], eta=eta)
+    for t in range(T):
+        hd.step(np.array([[vA[t]], [0.0]]), C[t] if t else None, R[t] if t else None)
+    assert hd.weights[0, 0] > 0.99, hd.weights
 
 
 def test_off_policy_ratios_are_checked():

@@ -114,13 +114,38 @@ def test_td_learner_given_an_off_policy_question_is_refused():
               learner=LearnerDef(algorithm="td"))
 
 
-def test_off_policy_mixture_layer_is_refused():
-    table, ranges = question_table(_log(), QUESTIONS, FEATURES, "log")
+def test_off_policy_mixture_layer_weighs_its_losses_by_rho_of_each_row():
+    """A mixture of two members' off-policy GVFs (bump_fwd, about `forward`) and on-policy ones (bump): the layer's
+    output is Hedge driven by hand with the members' outputs, the cumulants and, per GVF, rho_t computed by hand
+    from row t's action and mu (1 / mu on forward, else 0; 1 for the on-policy GVF)."""
+    from gvf.mixture import Hedge
+
+    df = _log(T=800, seed=4)
+    table, ranges = question_table(df, QUESTIONS, FEATURES, "log")
+    members = [["a_bump_fwd_8", "a_bump_8"], ["b_bump_fwd_8", "b_bump_8"]]
     layers = [LayerDef("a", FEATURES, question_groups(QUESTIONS, "a_")),
+              LayerDef("b", FEATURES, question_groups(QUESTIONS, "b_"), alpha=0.6),
               LayerDef("mix", groups=question_groups(QUESTIONS, "m_"),
-                       mixture=MixtureDef(members=[["a_bump_fwd_8", "a_bump_8"]]))]
-    with pytest.raises(TopologyError, match="mixture layer 'mix' group 'm_bump_fwd' is off-policy"):
-        _topology(table, ranges, layers=layers)
+                       mixture=MixtureDef(members=members, pool="gvf", eta=4.0))]
+    topo = _topology(table, ranges, layers=layers)
+    assert "rho/forward" in topo.used_signals()
+    res = topo.run(table)
+    col = {n: i for i, n in enumerate(topo.names)}
+    rho = np.where(df["action"].to_numpy() == FORWARD, 1.0 / df["mu"].to_numpy(), 0.0)
+    C = np.stack([table["q/bump_fwd"], table["q/bump"]], axis=1)
+    width = np.array([np.subtract(*topo.ranges[n][::-1]) for n in ("m_bump_fwd_8", "m_bump_8")])
+
+    def by_hand(R):
+        hd = Hedge(2, [1 - 1 / 8] * 2, form=GTD.form, pools=[0, 1], eta=4.0, scale=width ** 2)
+        return np.array([hd.step(res.predictions[t][[[col[n] for n in m] for m in members]],
+                                 C[t] if t else None, R[t] if t and R is not None else None) for t in range(len(df))])
+
+    got = res.predictions[:, [col["m_bump_fwd_8"], col["m_bump_8"]]]
+    np.testing.assert_allclose(got, by_hand(np.stack([rho, np.ones(len(df))], axis=1)), rtol=0, atol=1e-12)
+    assert np.abs(got[:, 0] - by_hand(None)[:, 0]).max() > 1e-6  # and rho mattered
+    run = topo.online()  # one sample at a time: the same
+    Y2 = np.array([run.step({k: v[t] for k, v in table.items()}) for t in range(len(df))])
+    np.testing.assert_allclose(Y2, res.predictions, rtol=0, atol=1e-10)
 
 
 def _reference(table, ranges, cumulants_of=None):

@@ -79,3 +79,11 @@ def test_watched_names_follow_the_source():
     assert RDEF.watched() == ["bump_fwd_33"]
     assert ReflexDef(**{**RDEF.__dict__, "source": "adviser"}).watched() == ["adv0_bump_fwd_33"]
     assert not ReflexDef().enabled
+
+
+def test_the_reflex_reads_the_bank_combination_by_source_bank():
+    from transfer.control.reflex import ReflexDef
+
+    assert ReflexDef(predictions=["bump_fwd_33"], source="bank").watched() == ["bank_bump_fwd_33"]
+    assert ReflexDef(predictions=["bump_fwd_33"], source="adviser").watched() == ["adv0_bump_fwd_33"]
+    assert ReflexDef(predictions=["bump_fwd_33"]).watched() == ["bump_fwd_33"]
