@@ -64,6 +64,8 @@ hydra:
                                    parameter, then refinement levels (resolution range / (grid - 1) / 2^refine)
         calibrate.max_s=10         use the first 10 s of each log only
         calibrate.popsize=, calibrate.sigma0=, calibrate.sim_seed=   CMA-ES population, step size, sim seed
+        calibrate.converge={tol:0.002,patience:5}   stop once the best improved by <= 0.2 % over the last 5
+                                   generations (budget: the most it may spend); the result says if it converged
         calibrate.objective.weights.{quantile,acf,xcorr,wheels}=W    terms of the statistics objective
         calibrate.evaluate_on=[C.txt,D.txt]   after fitting, report nominal vs calibrated on these logs too
         tracking=sqlite|server|none, tracking.uri=sqlite:////tmp/x.db   MLflow store

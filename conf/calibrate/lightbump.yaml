@@ -57,6 +57,8 @@ scene_search:           # each log's scene, per robot candidate (transfer/sim2re
   refine: 2             # levels of refinement around each log's best point: resolution (range / (grid - 1)) / 2^refine
 
 popsize: null           # CMA-ES population; null: 4 + 3 ln(d) (13 for the 26 robot parameters above)
+converge: null          # calibrate.converge={tol:0.002,patience:5}: stop once the best score improved by <= tol (relative) over the
+                        # last `patience` generations (budget: the most it may spend); null: the budget alone
 sigma0: 0.25            # initial step size in the unit box
 sim_seed: null          # simulator seed of every candidate (common random numbers); null: the calibration seed
 max_s: null             # use only the first max_s seconds of each real log (quick runs, tests)

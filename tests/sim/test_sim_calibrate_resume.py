@@ -159,3 +159,50 @@ def test_the_app_checkpoints_by_the_calibration_key_resumes_and_removes_it_when_
     assert not ckpt.exists()  # the domain file keeps the result
     strip = lambda p: [ln for ln in p.read_text().splitlines() if not ln.startswith("#")]  # noqa: E731
     assert strip(tmp_path / "cal.yaml") == [ln.replace("name: ref", "name: cal") for ln in strip(tmp_path / "ref.yaml")]
+
+
+def test_a_calibration_stops_once_converged_by_the_stated_rule(tmp_path):
+    """calibrate.converge: the search stops after the first generation g >= P whose best score improved by at most
+    tol (relative) over the last P generations, well before the budget.  The per-generation best is rebuilt here from
+    the candidates' history (generation 0: the nominal robot; generation g: candidates (g-1) pop + 1 .. g pop), the
+    rule applied by a plain loop, and the uninterrupted run equals a killed-and-resumed one."""
+    log = _synthetic_log(tmp_path / "real.csv", 4.0)
+    logs = cal.read_logs([log])
+    conv = {"tol": 0.05, "patience": 1}
+    kw = dict(budget=60, seed=0, popsize=POP, scene_search=FAST, converge=conv)
+    res = cal.calibrate(_base_node(), logs, _params(), cal.Objective(), n_jobs=2, **kw)
+    n = len(res.history)
+    assert res.converged and n < 60, (n, res.generation_best)
+    best = [res.history[0][2]] + [min(f for _, f, _ in res.history[: 1 + g * POP]) for g in range(1, res.generations + 1)]
+    assert best == res.generation_best and n == 1 + res.generations * POP
+    first = None
+    for g in range(conv["patience"], len(best)):
+        if best[g - conv["patience"]] - best[g] <= conv["tol"] * abs(best[g - conv["patience"]]):
+            first = g
+            break
+    assert first == res.generations  # it stopped at the first generation the rule held, not later, not before
+    without = cal.calibrate(_base_node(), logs, _params(), cal.Objective(), n_jobs=2,
+                            **dict(kw, converge=None, budget=n + POP))
+    assert not without.converged and len(without.history) == n + POP  # no rule: the budget decides
+    assert without.history[:n] == res.history  # the same search up to there
+    with pytest.raises(ValueError, match="calibrate.converge.patience: expected an integer >= 1"):
+        cal.calibrate(_base_node(), logs, _params(), cal.Objective(), **dict(kw, converge={"tol": 0.1, "patience": 0}))
+    # killed after a generation (an exception from the evaluation of candidate 5), then resumed: the same result
+    ckpt = tmp_path / "calib-conv.ckpt.pkl"
+    real, calls = search._evaluate, [0]
+
+    def evaluate(*a):
+        if calls[0] == 5:
+            raise KeyboardInterrupt
+        calls[0] += 1
+        return real(*a)
+
+    search._evaluate = evaluate
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            cal.calibrate(_base_node(), logs, _params(), cal.Objective(), n_jobs=1, checkpoint=ckpt, **kw)
+    finally:
+        search._evaluate = real
+    assert ckpt.is_file()
+    resumed = cal.calibrate(_base_node(), logs, _params(), cal.Objective(), n_jobs=1, checkpoint=ckpt, **kw)
+    _same(res, resumed)

@@ -130,7 +130,8 @@ def _search(cfg, c: dict, sim_node: dict, logs: list[dict], params, obj, search:
             ckpt: Path | None) -> CalibrationResult:
     """The search, checkpointed to ``ckpt`` under its lock (two runs of one calibration do not write one file)."""
     kw = dict(n_jobs=int(cfg.n_jobs), popsize=c.get("popsize"), sigma0=float(c.get("sigma0", 0.25)),
-              sim_seed=c.get("sim_seed"), progress=bool(cfg.progress), scene_search=search, engine=engine)
+              sim_seed=c.get("sim_seed"), progress=bool(cfg.progress), scene_search=search, engine=engine,
+              converge=c.get("converge"))
     if ckpt is None:
         return calibrate(sim_node, logs, params, obj, int(cfg.budget), int(cfg.seed), **kw)
     with locked(ckpt):
@@ -150,6 +151,8 @@ def _checkpoint(cfg, c: dict, logs: list[dict], params, obj, search: SceneSearch
     extra = {"max_s": c.get("max_s"), "popsize": c.get("popsize"), "sigma0": float(c.get("sigma0", 0.25)),
              "scene_search": dataclasses.asdict(search), "sim_seed": c.get("sim_seed"),
              "real": {"mapping": mapping, "format": fmt}}
+    if c.get("converge") is not None:  # only then: the keys of calibrations without it stay as they were
+        extra["converge"] = dict(c["converge"])
     key = calibration_key([r["sha256"] for r in logs], params, int(cfg.budget), int(cfg.seed), sim_node, obj, extra)
     return checkpoint_path(folder, key)
 
@@ -167,6 +170,11 @@ def _print_report(res: CalibrationResult, out: Path, plot: Path | None) -> None:
     print(f"calibrated {len(robot)} robot parameters on {len(res.logs)} log(s), each log's scene ({len(scene)} "
           f"parameter(s)) profiled out: {len(res.history)} candidates ({res.generations} CMA-ES generations of "
           f"{res.popsize}, seed {res.seed}), {res.simulations} simulations")
+    if res.converge is not None:
+        P, b = res.converge["patience"], res.generation_best
+        gain = (b[-1 - P] - b[-1]) / abs(b[-1 - P]) if len(b) > P and b[-1 - P] else float("nan")
+        print(("converged" if res.converged else "NOT converged: stopped at the budget") +
+              f": the best improved by {gain:.2%} over the last {P} generations (tol {res.converge['tol']:.2%})")
     print(f"objective ({res.settings['objective']['name']}): nominal {res.initial:.4f} -> calibrated {res.final:.4f}")
     print("  terms (nominal -> calibrated): " + ", ".join(
         f"{k} {res.terms_initial[k]:.3f} -> {res.terms_final[k]:.3f}" for k in _terms(res.terms_final)

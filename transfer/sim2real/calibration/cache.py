@@ -76,7 +76,8 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
                objective: CalibrationObjective | dict | None = None, n_jobs: int = -1, max_s: float | None = None,
                popsize: int | None = None, sigma0: float = 0.25, progress: bool = False, tracker=None,
                run_name: str | None = None, tags: dict | None = None,
-               scene_search: SceneSearch | dict | None = None, engine=None) -> tuple[dict, str, bool]:
+               scene_search: SceneSearch | dict | None = None, engine=None,
+               converge: dict | None = None) -> tuple[dict, str, bool]:
     """The ``sim`` node with the robot calibrated on exactly ``real_paths`` (nothing else is read):
     ``(node, key, cached)``.
 
@@ -107,9 +108,10 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
     search = scene_search if isinstance(scene_search, SceneSearch) else SceneSearch.from_node(scene_search)
     paths = [Path(p) for p in real_paths]
     hashes = [file_sha256(p) for p in paths]
-    key = calibration_key(hashes, prm, budget, seed, sim_node, obj,
-                          {"max_s": max_s, "popsize": popsize, "sigma0": sigma0,
-                           "scene_search": dataclasses.asdict(search)})
+    extra = {"max_s": max_s, "popsize": popsize, "sigma0": sigma0, "scene_search": dataclasses.asdict(search)}
+    if converge is not None:  # only then: the keys of calibrations without a convergence test stay as they were
+        extra["converge"] = dict(converge)
+    key = calibration_key(hashes, prm, budget, seed, sim_node, obj, extra)
     path = Path(cache_dir) / f"calib-{key}.json"
     robot, scene = split_params(prm)
     with locked(path):
@@ -120,7 +122,8 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
         logs = read_logs(paths, mapping=mapping, max_s=max_s)
         ckpt = checkpoint_path(cache_dir, key)
         result = calibrate(sim_node, logs, prm, obj, budget, seed, n_jobs=n_jobs, popsize=popsize, sigma0=sigma0,
-                           progress=progress, scene_search=search, engine=engine, checkpoint=ckpt)
+                           progress=progress, scene_search=search, engine=engine, checkpoint=ckpt,
+                           converge=converge)
         if tracker is not None:
             t = {"stage": "calibrate", "calibration_key": key, "real_log": ",".join(n for n, _ in result.logs),
                  "objective": obj.name}

@@ -20,7 +20,11 @@ engine (:mod:`transfer.sim2real.calibration.engine`: joblib/loky with ``n_jobs``
 and the search's state is checkpointed after each generation (:mod:`transfer.sim2real.calibration.checkpoint`), so
 that a killed search resumes to the same result.  Evaluation 0 is the nominal robot; ``budget`` counts robot
 candidates (each costs its profile's simulations), the last generation is cut to the budget.  Deterministic by
-``seed``: CMA-ES draws from its own seeded state (saved and restored around each ``ask``), every simulation uses the same simulator seed (common
+``seed``.  **Convergence** (``converge``, :class:`Converge`): with it the search stops, before the budget, after the
+first generation g >= ``patience`` at which the best score has improved by at most ``tol`` (relative) over the last
+``patience`` generations, ``b_{g-patience} - b_g <= tol |b_{g-patience}|`` (``b_g``: the best score after generation
+g, the nominal robot being generation 0); ``budget`` is then the most it may spend, and the result says whether it
+converged.  CMA-ES draws from its own seeded state (saved and restored around each ``ask``), every simulation uses the same simulator seed (common
 random numbers, so candidates differ only by their parameters), the profile's points depend only on the scores, and
 results come back in order, so the result does not depend on ``n_jobs`` or the engine.  Related work fitting
 simulators to fixed offline real data: SimOpt (Chebotar et al. 2019, *Closing the sim-to-real loop*), DROPO (Tiboni et al. 2023,
@@ -57,7 +61,45 @@ from transfer.sim2real.calibration.scene import SceneSearch, profile, scene_of
 log = logging.getLogger(__name__)
 
 __all__ = ["simulate", "CalibrationResult", "calibrate", "evaluate_on", "scene_fit", "robot_node",
-           "checkpoint_fingerprint"]
+           "checkpoint_fingerprint", "Converge", "has_converged"]
+
+
+@dataclass(frozen=True)
+class Converge:
+    """When the search has converged: the best score improved by at most ``tol`` (relative) over the last
+    ``patience`` CMA-ES generations (module docstring)."""
+
+    tol: float
+    patience: int
+
+    def __post_init__(self):
+        if not (isinstance(self.tol, (int, float)) and math.isfinite(self.tol) and self.tol >= 0):
+            raise ValueError(f"calibrate.converge.tol: expected a number >= 0 (a relative improvement), got "
+                             f"{self.tol!r}")
+        if not (isinstance(self.patience, int) and not isinstance(self.patience, bool) and self.patience >= 1):
+            raise ValueError(f"calibrate.converge.patience: expected an integer >= 1 (generations), got "
+                             f"{self.patience!r}")
+
+    @classmethod
+    def from_node(cls, node) -> "Converge | None":
+        """A ``calibrate.converge`` node (``{tol, patience}``) or None (no convergence test: the budget decides)."""
+        if node is None or isinstance(node, cls):
+            return node
+        node = dict(node)
+        unknown = sorted(set(node) - {"tol", "patience"})
+        if unknown or "tol" not in node:
+            raise ValueError(f"calibrate.converge: expected {{tol: T, patience: P}} or null, got {node!r}")
+        return cls(tol=float(node["tol"]), patience=int(node.get("patience", 5)))
+
+
+def has_converged(generation_best: list[float], conv: "Converge | None") -> bool:
+    """``b_{g-P} - b_g <= tol |b_{g-P}|`` for the last generation g (``generation_best[g]``: the best score after
+    generation g, generation 0 the nominal robot), once g >= P."""
+    g = len(generation_best) - 1
+    if conv is None or g < conv.patience:
+        return False
+    before, now = generation_best[g - conv.patience], generation_best[g]
+    return before - now <= conv.tol * abs(before)
 
 
 def simulate(node: dict):
@@ -119,6 +161,9 @@ class CalibrationResult:
     scene_range: dict = dataclasses.field(default_factory=dict)  # scene path -> [low, high] of scene_final
     simulations: int = 0  # every simulation the search ran
     profile_final: dict = dataclasses.field(default_factory=dict)  # the best candidate's scene profile
+    generation_best: list = dataclasses.field(default_factory=list)  # best score after each generation (0: nominal)
+    converge: dict | None = None  # the convergence test ({tol, patience}; None: the budget alone)
+    converged: bool = False  # it stopped because the test held (before the budget)
 
     @property
     def robot_params(self) -> list[Param]:
@@ -171,7 +216,7 @@ def _unit_nominal(node: dict, params: list[Param]) -> np.ndarray:
 
 def checkpoint_fingerprint(base: dict, params: list[Param], x0: np.ndarray, objective: CalibrationObjective,
                            search: SceneSearch, budget: int, seed: int, popsize: int, sigma0: float, target: Target,
-                           logs: list[dict], cma_version: str) -> str:
+                           logs: list[dict], cma_version: str, converge: "Converge | None" = None) -> str:
     """What a checkpoint of :func:`calibrate` must match to be resumed: the simulated node (its seed and duration
     set), the parameters and the start point, the objective and its settings, the scene search, the budget, seed,
     population and step size, the logs (name, sha256, the table read) and the ``cma`` version.  Not the engine nor
@@ -182,7 +227,8 @@ def checkpoint_fingerprint(base: dict, params: list[Param], x0: np.ndarray, obje
                            "popsize": int(popsize), "sigma0": float(sigma0), "duration_s": target.duration_s,
                            "settings": target.settings,
                            "logs": [(r["name"], r["sha256"], _table_hash(r["table"])) for r in logs],
-                           "cma": cma_version})
+                           "cma": cma_version,
+                           **({"converge": dataclasses.asdict(converge)} if converge is not None else {})})
 
 
 def _table_hash(table: pd.DataFrame) -> str:
@@ -196,7 +242,7 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
               budget: int, seed: int, n_jobs: int = -1, popsize: int | None = None, sigma0: float = 0.25,
               sim_seed: int | None = None, progress: bool = False,
               scene_search: SceneSearch | None = None, engine: Engine | dict | None = None,
-              checkpoint: Path | str | None = None) -> CalibrationResult:
+              checkpoint: Path | str | None = None, converge: Converge | dict | None = None) -> CalibrationResult:
     """Fit the robot parameters of ``params`` (a resolved ``sim`` dict's ``domain.*`` ...) to the real ``logs`` (from
     :func:`transfer.sim2real.calibration.cache.read_logs`) with CMA-ES in ``budget`` robot candidates (the nominal one included),
     each log's scene (the ``arena.*`` parameters) profiled out per candidate by ``scene_search``; scored by
@@ -206,7 +252,8 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
     where each generation's candidates are evaluated (``n_jobs``: the local engine's workers).  ``checkpoint``: a
     file the search's state is written to after every generation (:mod:`.checkpoint`); when it exists, the search
     resumes from it and gives the result the uninterrupted search gives.  The caller removes it once the result is
-    kept (:func:`transfer.sim2real.calibration.cache.calibrated` and the app do)."""
+    kept (:func:`transfer.sim2real.calibration.cache.calibrated` and the app do).  ``converge``
+    (:class:`Converge` or a ``calibrate.converge`` node): stop once converged, ``budget`` the most it may spend."""
     import cma  # heavy third-party import, only for a search
 
     if budget < 2:
@@ -214,6 +261,7 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
     if not logs:
         raise ValueError("real.path: no real logs to calibrate on")
     eng = engine if isinstance(engine, Engine) else Engine.from_node(engine)
+    conv = Converge.from_node(converge)
     search = scene_search or SceneSearch()
     robot, scene = split_params(params)
     base = copy.deepcopy(sim_node)
@@ -251,19 +299,26 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
     generations = 0
     ckpt = Path(checkpoint) if checkpoint is not None else None
     fp = checkpoint_fingerprint(base, params, x0, objective, search, budget, seed, pop, sigma0, target, logs,
-                                cma.__version__) if ckpt is not None else ""
+                                cma.__version__, conv) if ckpt is not None else ""
+
+    gen_best: list[float] = []  # the best score after each generation (0: the nominal robot)
+
+    def done() -> bool:
+        return len(evals) >= total or has_converged(gen_best, conv)
 
     def save_checkpoint():
         if ckpt is not None:
             ck.save(ckpt, {"fingerprint": fp, "code": code_version(), "es": es, "cma_state": cma_state,
                            "evals": evals, "history": history, "generations": generations,
-                           "complete": len(evals) >= total})
+                           "generation_best": gen_best, "complete": done()})
 
     state = ck.load(ckpt, fp) if ckpt is not None else None
     if state is not None:
         es, cma_state, generations = state["es"], state["cma_state"], int(state["generations"])
         for u, res in state["evals"]:
             record(u, res)
+        gen_best[:] = [float(b) for b in state.get("generation_best", [])] or [  # an older checkpoint: rebuilt
+            history[min(g * pop, len(history) - 1)][2] for g in range(generations + 1)]
         if history != state["history"]:
             raise ValueError(f"calibration checkpoint {ckpt}: its history does not follow from its candidates "
                              f"(a damaged file); delete it to start this calibration afresh")
@@ -289,8 +344,9 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
             for u, res in zip([x0], run([x0])):
                 record(u, res)
                 tick()
+            gen_best.append(best[0])
             save_checkpoint()
-        while len(evals) < total:
+        while not done():
             saved = np.random.get_state()
             np.random.set_state(cma_state)
             X = es.ask()
@@ -304,10 +360,19 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
                 tick()
                 results.append(res["f"])
             generations += 1
+            gen_best.append(best[0])
             if len(batch) == len(X):
                 es.tell(X, results)
             save_checkpoint()
     bar.close()
+    converged = has_converged(gen_best, conv)
+    if conv is not None:
+        P = conv.patience
+        gain = (gen_best[-1 - P] - gen_best[-1]) / abs(gen_best[-1 - P]) if len(gen_best) > P and gen_best[-1 - P] \
+            else float("nan")
+        log.info("calibration %s after %d generations (%d candidates): best %.5g, %.3g %% better than %d "
+                 "generation(s) before (tol %.3g %%)", "converged" if converged else "stopped at the budget",
+                 generations, len(evals), best[0], 100 * gain, P, 100 * conv.tol)
     f_best, u_best, res_best = best
 
     full = dataclasses.asdict(load(base))
@@ -328,7 +393,9 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
                   "n_scene_params": len(scene), "scene_search": dataclasses.asdict(search)},
         scene_initial=dict(zip(names, res0["scenes"])), scene_final=dict(zip(names, res_best["scenes"])),
         scene_range={p.path: fit[p.path[len("arena."):]]["range"] for p in scene},
-        simulations=int(sum(r["sims"] for _, r in evals)), profile_final=res_best["profile"])
+        simulations=int(sum(r["sims"] for _, r in evals)), profile_final=res_best["profile"],
+        generation_best=list(gen_best), converge=dataclasses.asdict(conv) if conv is not None else None,
+        converged=converged)
 
 
 def evaluate_on(sim_node: dict, logs: list[dict], objective: CalibrationObjective, sim_seed: int = 0,
