@@ -41,7 +41,11 @@ def log_to_tracker(run, result: CalibrationResult, plot: Path | None = None, out
         stem = Path(n).stem
         metrics[f"calibrate/initial/{stem}"] = result.per_log_initial[n]
         metrics[f"calibrate/final/{stem}"] = result.per_log_final[n]
+    if result.converge is not None:
+        metrics["calibrate/converged"] = float(result.converged)
     run.log_metrics(metrics)
+    # the convergence curve: the best score after each CMA-ES generation (0: the nominal robot)
+    run.log_points(("calibrate/generation_best", float(b), g) for g, b in enumerate(result.generation_best))
     if plot is not None:
         run.log_artifact(plot)
     if out is not None:
