@@ -163,8 +163,7 @@ class Hedge:
         # ring buffers over the last H steps: the members' predictions and the partial returns of those steps
         self._Y = np.zeros((H, self.N, n))
         self._P = np.zeros((H, n))
-        self._W = np.ones((H, n))  # off-policy: W_{s,k}, the product of the ratios since step s (1 while on-policy)
-        self.off_policy = False  # whether any rho_t was given
+        self._W = np.ones((H, n))  # off-policy: W_{s,k}, the product of the ratios since step s (exactly 1 on-policy)
         self._gpow = self.gamma[None, :] ** np.arange(H)[:, None]  # gamma^age, (H, n)
         self._gamma_h = self.gamma ** self.h
         self.L = np.zeros((self.N, self.n_pools))  # cumulative (discounted) loss per member and pool
@@ -222,7 +221,6 @@ class Hedge:
                 rho = np.asarray(rho_t, dtype=np.float64).reshape(-1)
                 if rho.shape != (self.n,) or np.any(~(rho >= 0)) or not np.all(np.isfinite(rho)):
                     raise ValueError(f"Hedge.step: rho must be {self.n} finite ratios >= 0, got {rho_t!r}")
-                self.off_policy = True
                 self._W[slots] *= np.where(live, rho[None, :], 1.0)  # W_{s,k} = W_{s,k-1} rho_{s+k}, k = t - s
                 gain = gain * self._W[slots]  # gamma^{k-1} W_{s,k} b c_{s+k}
             self._P[slots] += np.where(live, gain, 0.0)
@@ -247,7 +245,7 @@ class Hedge:
             return
         j = np.flatnonzero(done)
         slots = s[j] % self.H
-        G = self._P[slots, j] + self._gamma_h[j] * (self._W[slots, j] * y_t[j] if self.off_policy else y_t[j])
+        G = self._P[slots, j] + self._gamma_h[j] * self._W[slots, j] * y_t[j]  # W = 1 on-policy: x * 1.0 is x
         self.n_targets[j] += 1
         loss = (self._Y[slots, :, j].T - G[None, :]) ** 2 / self.scale[None, j]  # (N, len(j))
         inc = np.zeros((self.N, self.n_pools))

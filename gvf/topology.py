@@ -14,8 +14,8 @@ Off-policy GVFs (a question about a target policy pi other than the behaviour mu
 about the behaviour, not pi (and may diverge).  Row t of the column is the ratio of the action that led from step t - 1
 to step t (the log's convention: row t's ``action`` and ``mu`` belong to that transition), so the update on
 phi_{t-1} -> phi_t with cumulant c_t takes rho from row t, as it takes c_t.  Frozen layers (alpha = 0) only predict
-and need no rho; a mixture layer (Hedge) of off-policy GVFs reads rho too: it weights each target's loss by the
-importance-sampling ratio of the trajectory that made it (``gvf.mixture``, "Off-policy GVFs").
+and need no rho; a mixture layer (Hedge) of off-policy GVFs reads rho too: its targets are per-decision
+importance-sampled returns (``gvf.mixture``, "Off-policy GVFs").
 
 Ranges for tile coding: a feature signal without explicit ``low``/``high`` takes the range of the recorded signal
 (``signal_ranges``) or, for a GVF output, the range its prediction can take: the target's range times
@@ -332,7 +332,7 @@ class Topology:
 
     def _check_policies(self, li: int, L: LayerDef) -> None:
         """Off-policy groups: their rho column is recorded; a layer that learns them is GTD(lambda); a mixture of them
-        weights its losses by rho (``gvf.mixture``)."""
+        importance-samples its targets by rho (``gvf.mixture``)."""
         off = [g for g in L.groups if g.rho is not None]
         if not off:
             return
@@ -566,7 +566,8 @@ class OnlineRun:
             self._steppers.append(None if offline else spec.stepper())
             recorded_targets = table is not None and not any(nm in col for nm in targets)
             self._cum_rows.append(np.stack([table[nm] for nm in targets], axis=1) if recorded_targets else None)
-        # off-policy layers that learn: per GVF its rho column (None: on-policy, rho = 1); with a table, the rows
+        # layers that read rho (off-policy learners, mixtures of off-policy GVFs): per GVF its rho column (None:
+        # on-policy, rho = 1); with a table, the rows
         self._rho_cols = [[topo.gvfs[j].rho for j in topo.layer_gvfs[li]] if topo.reads_rho(li) else None
                           for li in range(len(topo.layers))]
         self._rho_rows = [None if cols is None or table is None else

@@ -28,7 +28,7 @@ from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.calibration.params import parse_params
 from transfer.sim2real.calibration.plot import overlay_plot
 from transfer.sim2real.calibration.scene import SceneSearch
-from transfer.sim2real.calibration.search import CalibrationResult, calibrate, evaluate_on
+from transfer.sim2real.calibration.search import CalibrationResult, calibrate, evaluate_on, improvement
 from transfer.sim2real.calibration.tracking import log_to_tracker
 
 __all__ = ["run_app", "rewrite_list_args", "experiment_inputs", "objective_of", "main"]
@@ -171,10 +171,10 @@ def _print_report(res: CalibrationResult, out: Path, plot: Path | None) -> None:
           f"parameter(s)) profiled out: {len(res.history)} candidates ({res.generations} CMA-ES generations of "
           f"{res.popsize}, seed {res.seed}), {res.simulations} simulations")
     if res.converge is not None:
-        P, b = res.converge["patience"], res.generation_best
-        gain = (b[-1 - P] - b[-1]) / abs(b[-1 - P]) if len(b) > P and b[-1 - P] else float("nan")
+        P = res.converge["patience"]
         print(("converged" if res.converged else "NOT converged: stopped at the budget") +
-              f": the best improved by {gain:.2%} over the last {P} generations (tol {res.converge['tol']:.2%})")
+              f": the best improved by {improvement(res.generation_best, P):.2%} over the last {P} generations "
+              f"(tol {res.converge['tol']:.2%})")
     print(f"objective ({res.settings['objective']['name']}): nominal {res.initial:.4f} -> calibrated {res.final:.4f}")
     print("  terms (nominal -> calibrated): " + ", ".join(
         f"{k} {res.terms_initial[k]:.3f} -> {res.terms_final[k]:.3f}" for k in _terms(res.terms_final)

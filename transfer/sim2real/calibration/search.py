@@ -61,7 +61,7 @@ from transfer.sim2real.calibration.scene import SceneSearch, profile, scene_of
 log = logging.getLogger(__name__)
 
 __all__ = ["simulate", "CalibrationResult", "calibrate", "evaluate_on", "scene_fit", "robot_node",
-           "checkpoint_fingerprint", "Converge", "has_converged"]
+           "checkpoint_fingerprint", "Converge", "has_converged", "improvement"]
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,16 @@ class Converge:
         unknown = sorted(set(node) - {"tol", "patience"})
         if unknown or "tol" not in node:
             raise ValueError(f"calibrate.converge: expected {{tol: T, patience: P}} or null, got {node!r}")
-        return cls(tol=float(node["tol"]), patience=int(node.get("patience", 5)))
+        return cls(tol=float(node["tol"]), patience=node.get("patience", 5))
+
+
+def improvement(generation_best: list[float], patience: int) -> float:
+    """(b_{g-P} - b_g) / |b_{g-P}| for the last generation g: how much the best improved, relative, over the last
+    ``patience`` generations (nan before generation P)."""
+    if len(generation_best) <= patience or not generation_best[-1 - patience]:
+        return float("nan")
+    before = generation_best[-1 - patience]
+    return (before - generation_best[-1]) / abs(before)
 
 
 def has_converged(generation_best: list[float], conv: "Converge | None") -> bool:
@@ -310,15 +319,15 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
         if ckpt is not None:
             ck.save(ckpt, {"fingerprint": fp, "code": code_version(), "es": es, "cma_state": cma_state,
                            "evals": evals, "history": history, "generations": generations,
-                           "generation_best": gen_best, "complete": done()})
+                           "complete": done()})
 
     state = ck.load(ckpt, fp) if ckpt is not None else None
     if state is not None:
         es, cma_state, generations = state["es"], state["cma_state"], int(state["generations"])
         for u, res in state["evals"]:
             record(u, res)
-        gen_best[:] = [float(b) for b in state.get("generation_best", [])] or [  # an older checkpoint: rebuilt
-            history[min(g * pop, len(history) - 1)][2] for g in range(generations + 1)]
+        # generation g's last candidate is g * pop (0: the nominal robot; the last generation may be cut short)
+        gen_best[:] = [history[min(g * pop, len(history) - 1)][2] for g in range(generations + 1)]
         if history != state["history"]:
             raise ValueError(f"calibration checkpoint {ckpt}: its history does not follow from its candidates "
                              f"(a damaged file); delete it to start this calibration afresh")
@@ -367,12 +376,10 @@ def calibrate(sim_node: dict, logs: list[dict], params: list[Param], objective: 
     bar.close()
     converged = has_converged(gen_best, conv)
     if conv is not None:
-        P = conv.patience
-        gain = (gen_best[-1 - P] - gen_best[-1]) / abs(gen_best[-1 - P]) if len(gen_best) > P and gen_best[-1 - P] \
-            else float("nan")
         log.info("calibration %s after %d generations (%d candidates): best %.5g, %.3g %% better than %d "
                  "generation(s) before (tol %.3g %%)", "converged" if converged else "stopped at the budget",
-                 generations, len(evals), best[0], 100 * gain, P, 100 * conv.tol)
+                 generations, len(evals), best[0], 100 * improvement(gen_best, conv.patience), conv.patience,
+                 100 * conv.tol)
     f_best, u_best, res_best = best
 
     full = dataclasses.asdict(load(base))
