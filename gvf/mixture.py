@@ -87,6 +87,29 @@ is cut.  (Weighting each loss by the whole window's ratio instead, W_{s,h} (y - 
 window in which the behaviour left pi after the event gets weight 0: on a robot that backs off every bump, almost
 every window that holds a bump.)  ``rho_t=None`` is rho = 1: the on-policy combination, unchanged.
 
+**Coverage, and control variates** (``control_variate``).  Thm. 1 needs mu(a | s) > 0 wherever pi(a | s) > 0.  A
+reflex that backs off deterministically breaks it where it matters: at a firing, mu(forward) = 0, so every target
+whose window holds the firing is cut to the cumulants before it (rho = 0 after it), whatever driving on would have
+met -- at exactly the states the reflex judged dangerous the target says "no bump", and the members that predict
+bumps lose to those that do not.  The per-decision return with control variates (Sutton & Barto 2018, *Reinforcement
+Learning: An Introduction*, 2nd ed., Eq. 7.13; Precup, Sutton & Singh 2000) replaces a cut tail by an estimate V
+instead of 0:
+
+    G_{s:s+h} = rho_{s+1} (b c_{s+1} + gamma G_{s+1:s+h}) + (1 - rho_{s+1}) V_s,     G_{s+h:s+h} = V_{s+h},
+
+    i.e.  G_s = sum_{k=0}^{h-1} gamma^k [W_{s,k+1} b c_{s+k+1} + (W_{s,k} - W_{s,k+1}) V_{s+k}] + gamma^h W_{s,h} V_{s+h}
+
+(W_{s,0} = 1).  Where coverage holds it has the same expectation (E_mu[rho_{s+1} | S_s] = 1, so each control-variate
+term has mean 0) and a lower variance; where it fails, the tail is V's.  ``control_variate="member"``: V is each
+member's own prediction, so each member is scored against its own h-step off-policy return -- the target it would
+itself learn from -- and at a state where the behaviour left pi for certain, no member is charged for what was not
+observed (its error there is multiplied by rho_{s+1} = 0); what it cannot tell apart is a member that predicts no bump
+on trajectories the reflex diverted from one that predicts the bump the reflex prevented: only the bumps that do
+happen, and the behaviour's own random choices, separate them.  ``control_variate="combination"``: V is the
+combination's yhat, one target for all members (the experts setting, as the bootstrap above); at a certain departure
+from pi the members are then scored against what the combination predicted there.  ``None`` (the default): no control
+variate, the targets above, unchanged.
+
 Cost per step: O(N n) for the prediction and O(H n + N n) for the targets (H the largest horizon); the adaptive rate
 adds O(N n_pools) (one log-sum-exp per pool that received a target).
 """
@@ -94,9 +117,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Hedge", "POOLS"]
+__all__ = ["Hedge", "POOLS", "CONTROL_VARIATES"]
 
 POOLS = ("all", "group", "gvf")
+CONTROL_VARIATES = (None, "member", "combination")
 
 
 class Hedge:
@@ -111,6 +135,8 @@ class Hedge:
         gamma_j^h_j <= 0.01, no bootstrap worth speaking of), or an int number of steps for every GVF.
       half_life: None, or the number of steps over which past losses lose half their weight.
       scale: (n,) the squared width of each GVF's range of values, v_j (default 1).
+      control_variate: None, "member" or "combination": off-policy targets with control variates, V = each member's
+        own prediction or the combination's (module docstring, "Coverage, and control variates").
 
     Use: ``y_t = hedge.step(Y_t, c_t)`` at every step t = 0, 1, ... with the members' predictions ``Y_t`` (N, n) made
     at t and the cumulants ``c_t`` (n,) of the transition t-1 -> t (ignored at t = 0); it returns yhat_t (n,).  For
@@ -119,7 +145,7 @@ class Hedge:
     """
 
     def __init__(self, n_members: int, gamma, form: str = "cumulative", pools=None, eta: float = 1.0, prior=None,
-                 horizon="timescale", half_life: float | None = None, scale=None):
+                 horizon="timescale", half_life: float | None = None, scale=None, control_variate: str | None = None):
         self.gamma = np.atleast_1d(np.asarray(gamma, dtype=np.float64))
         n = self.gamma.size
         if n_members < 1:
@@ -158,12 +184,18 @@ class Hedge:
         self.scale = np.ones(n) if scale is None else np.broadcast_to(np.asarray(scale, dtype=np.float64), (n,)).copy()
         if np.any(~(self.scale > 0)) or not np.all(np.isfinite(self.scale)):
             raise ValueError(f"Hedge: scale must be positive and finite, got {self.scale}")
+        if control_variate not in CONTROL_VARIATES:
+            raise ValueError(f"Hedge: control_variate must be one of {CONTROL_VARIATES}, got {control_variate!r}")
+        self.control_variate = control_variate
         H = int(self.h.max())
         self.H = H
         # ring buffers over the last H steps: the members' predictions and the partial returns of those steps
         self._Y = np.zeros((H, self.N, n))
         self._P = np.zeros((H, n))
         self._W = np.ones((H, n))  # off-policy: W_{s,k}, the product of the ratios since step s (exactly 1 on-policy)
+        if control_variate is not None:  # the estimates V_s of each step, and each member's control-variate sums
+            self._V = np.zeros((H, self.N, n))
+            self._Q = np.zeros((H, self.N, n))
         self._gpow = self.gamma[None, :] ** np.arange(H)[:, None]  # gamma^age, (H, n)
         self._gamma_h = self.gamma ** self.h
         self.L = np.zeros((self.N, self.n_pools))  # cumulative (discounted) loss per member and pool
@@ -221,6 +253,9 @@ class Hedge:
                 rho = np.asarray(rho_t, dtype=np.float64).reshape(-1)
                 if rho.shape != (self.n,) or np.any(~(rho >= 0)) or not np.all(np.isfinite(rho)):
                     raise ValueError(f"Hedge.step: rho must be {self.n} finite ratios >= 0, got {rho_t!r}")
+                if self.control_variate is not None:  # + gamma^k (W_{s,k} - W_{s,k+1}) V_{s+k}, k = t - 1 - s
+                    cv = self._gpow[ages] * self._W[slots] * (1.0 - rho)[None, :] * live
+                    self._Q[slots] += cv[:, None, :] * self._V[(t - 1) % self.H][None, :, :]
                 self._W[slots] *= np.where(live, rho[None, :], 1.0)  # W_{s,k} = W_{s,k-1} rho_{s+k}, k = t - s
                 gain = gain * self._W[slots]  # gamma^{k-1} W_{s,k} b c_{s+k}
             self._P[slots] += np.where(live, gain, 0.0)
@@ -229,25 +264,36 @@ class Hedge:
         w = np.exp(self._logw)
         self.weights = w
         y = np.einsum("ij,ij->j", w[:, self.pools], Y_t)
+        if self.control_variate is not None:
+            V_t = Y_t if self.control_variate == "member" else np.broadcast_to(y, Y_t.shape)
         if t > 0:
-            self._complete(t, y)
+            self._complete(t, y, V_t if self.control_variate is not None else None)
         slot = t % self.H
         self._Y[slot] = Y_t
         self._P[slot] = 0.0
         self._W[slot] = 1.0
+        if self.control_variate is not None:
+            self._V[slot] = V_t
+            self._Q[slot] = 0.0
         return y
 
-    def _complete(self, t: int, y_t: np.ndarray) -> None:
-        """Targets of steps s = t - h_j (one per GVF whose horizon has just passed): G = P_s + gamma^h yhat_t."""
+    def _complete(self, t: int, y_t: np.ndarray, V_t: np.ndarray | None = None) -> None:
+        """Targets of steps s = t - h_j (one per GVF whose horizon has just passed): G = P_s + gamma^h W yhat_t; with
+        control variates, per member, G_i = P_s + Q_{s,i} + gamma^h W V_{t,i}."""
         s = t - self.h
         done = s >= 0
         if not done.any():
             return
         j = np.flatnonzero(done)
         slots = s[j] % self.H
-        G = self._P[slots, j] + self._gamma_h[j] * self._W[slots, j] * y_t[j]  # W = 1 on-policy: x * 1.0 is x
+        if V_t is None:
+            G = self._P[slots, j] + self._gamma_h[j] * self._W[slots, j] * y_t[j]  # W = 1 on-policy: x * 1.0 is x
+            G = G[None, :]
+        else:  # (N, len(j))
+            G = (self._P[slots, j] + self._Q[slots, :, j].T
+                 + self._gamma_h[j] * self._W[slots, j] * V_t[:, j])
         self.n_targets[j] += 1
-        loss = (self._Y[slots, :, j].T - G[None, :]) ** 2 / self.scale[None, j]  # (N, len(j))
+        loss = (self._Y[slots, :, j].T - G) ** 2 / self.scale[None, j]  # (N, len(j))
         inc = np.zeros((self.N, self.n_pools))
         np.add.at(inc, (slice(None), self.pools[j]), loss)
         if self.adaptive:

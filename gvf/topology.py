@@ -32,7 +32,7 @@ from tqdm.auto import tqdm
 
 from gvf.features import FeatureSpec, SignalRange
 from gvf.learners import Horde, gamma_from_steps, make_learner
-from gvf.mixture import Hedge
+from gvf.mixture import CONTROL_VARIATES, Hedge
 
 __all__ = ["FeatureSignal", "FeaturesDef", "GroupDef", "LayerDef", "LearnerDef", "MixtureDef", "TopologyError",
            "Topology", "TopologyResult", "OnlineRun", "gvf_name"]
@@ -99,6 +99,7 @@ class MixtureDef:
     prior: Optional[List[float]] = None  # prior weight per member (default uniform)
     horizon: Optional[str] = None  # the targets' horizon: "timescale" (None), "return" or a number of steps
     half_life: Optional[float] = None  # steps; None: no forgetting
+    control_variate: Optional[str] = None  # off-policy targets: None | "member" | "combination" (gvf.mixture)
     record_every: int = 10  # keep the weights every this many steps (TopologyResult.mixture_weights)
 
 
@@ -384,6 +385,9 @@ class Topology:
                     raise TopologyError(f"{where}: member output '{name}' is not an output of an earlier layer")
         if M.pool not in ("all", "group", "gvf"):
             raise TopologyError(f"{where}: pool must be 'all', 'group' or 'gvf', got '{M.pool}'")
+        if M.control_variate not in CONTROL_VARIATES:
+            raise TopologyError(f"{where}: control_variate must be null, 'member' or 'combination', got "
+                                f"{M.control_variate!r}")
         if M.prior is not None and len(M.prior) != len(M.members):
             raise TopologyError(f"{where}: {len(M.prior)} prior weights for {len(M.members)} members")
 
@@ -399,6 +403,8 @@ class Topology:
                 d["mixture"] = {"members": [list(m) for m in L.mixture.members], "pool": L.mixture.pool,
                                 "eta": L.mixture.eta, "prior": L.mixture.prior, "horizon": L.mixture.horizon,
                                 "half_life": L.mixture.half_life}
+                if L.mixture.control_variate is not None:  # only then: earlier descriptions stay as they were
+                    d["mixture"]["control_variate"] = L.mixture.control_variate
             else:
                 d["features"] = self.specs[i].describe()
             if self.off_policy(i):  # only then: the descriptions (cache keys) of on-policy layers stay as they were
@@ -416,7 +422,8 @@ class Topology:
         width = np.array([self.ranges[self.gvfs[j].name][1] - self.ranges[self.gvfs[j].name][0] for j in members])
         return Hedge(len(M.members), [self.gvfs[j].gamma for j in members], form=self.gvfs[members[0]].form,
                      pools=pools, eta=M.eta, prior=M.prior, horizon=_horizon(M.horizon),
-                     half_life=M.half_life, scale=np.maximum(width, 1e-12) ** 2)
+                     half_life=M.half_life, scale=np.maximum(width, 1e-12) ** 2,
+                     control_variate=M.control_variate)
 
     def _group_of(self, j: int) -> str:
         """The group (target) of GVF j: GVFs of one group share a target signal."""

@@ -135,6 +135,102 @@ def test_off_policy_a_bump_before_the_back_off_counts(eta):
     assert hd.weights[0, 0] > 0.99, hd.weights
 
 
+def plain_hedge_cv(Y, C, R, gamma, pools, eta, prior, h, scale, V_kind):
+    """The off-policy combination with control variates, written as the backward recursion of Sutton & Barto (2018)
+    Eq. 7.13, G_{s:s+h} = rho_{s+1} (c_{s+1} + gamma G_{s+1:s+h}) + (1 - rho_{s+1}) V_s with G_{s+h:s+h} = V_{s+h},
+    V the member's own prediction ("member") or the combination's ("combination"); cumulative GVFs, no forgetting."""
+    T, N, n = Y.shape
+    P = max(pools) + 1
+    L = np.zeros((N, P))
+    out = np.zeros((T, n))
+    for t in range(T):
+        w = np.zeros((N, P))
+        for p in range(P):
+            z = np.array([np.log(prior[i]) - eta * (L[i, p] - L[:, p].min()) for i in range(N)])
+            w[:, p] = np.exp(z - z.max()) / np.exp(z - z.max()).sum()
+        for j in range(n):
+            out[t, j] = sum(w[i, pools[j]] * Y[t, i, j] for i in range(N))
+        for j in range(n):
+            s = t - h
+            if t == 0 or s < 0:
+                continue
+            for i in range(N):
+                V = (lambda u: Y[u, i, j]) if V_kind == "member" else (lambda u: out[u, j])
+                G = V(s + h)
+                for u in range(s + h - 1, s - 1, -1):
+                    G = R[u + 1, j] * (C[u + 1, j] + gamma[j] * G) + (1 - R[u + 1, j]) * V(u)
+                L[i, pools[j]] += (Y[s, i, j] - G) ** 2 / scale[j]
+    return out
+
+
+@pytest.mark.parametrize("V_kind", ["member", "combination"])
+def test_control_variates_equal_the_backward_recursion(V_kind):
+    rng = np.random.default_rng(5)
+    T, N = 250, 3
+    gamma = np.array([0.8, 0.9])
+    Y = rng.uniform(0, 1, (T, N, 2))
+    C = rng.uniform(0, 1, (T, 2))
+    R = np.where(rng.uniform(size=(T, 2)) < 0.7, 1.0 / 0.7, 0.0)
+    prior = np.array([0.5, 0.3, 0.2])
+    scale = np.array([1.0, 3.0])
+    hd = Hedge(N, gamma, pools=[0, 1], eta=2.0, prior=prior, horizon=6, scale=scale, control_variate=V_kind)
+    got = np.array([hd.step(Y[t], C[t] if t else None, R[t] if t else None) for t in range(T)])
+    ref = plain_hedge_cv(Y, C, R, gamma, [0, 1], 2.0, prior, 6, scale, V_kind)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    plain = Hedge(N, gamma, pools=[0, 1], eta=2.0, prior=prior, horizon=6, scale=scale)
+    other = np.array([plain.step(Y[t], C[t] if t else None, R[t] if t else None) for t in range(T)])
+    assert np.abs(other - got).max() > 1e-3  # the control variates change something (the test can fail)
+
+
+@pytest.mark.parametrize("eta", [1.0, "adaptive"])
+def test_control_variates_do_not_charge_the_bumps_a_reflex_prevented(eta):
+    """A robot approaches a wall 40 steps ahead, driving forward with mu = 0.9 per step (else a short turn away, which
+    pi = forward never takes: rho = 1/0.9 or 0).  On 9 approaches in 10 a reflex backs it off deterministically 10
+    steps before the wall (mu(forward) = 0 there: no coverage); on the 10th it drives on into the bump.  Member A
+    predicts pi's value exactly, gamma^(d - 1) for a bump d steps ahead; B predicts 0.  Theorem: a member equal to the
+    exact value of pi on a deterministic world has h-step control-variate targets equal to its predictions on every
+    trajectory, whatever the ratios (G = rho (c + gamma V') + (1 - rho) V = V where V = c + gamma V'), so A's loss is 0
+    and B's is not; without control variates the target after each firing is cut to 0, and B wins."""
+    gamma = 1 - 1 / 33
+    rng = np.random.default_rng(2)
+    steps = []  # per step: (A's prediction, the cumulant and rho of the transition out of it)
+
+    def away(n):  # states away from walls (value 0 under pi), left by backing off or turning (rho = 0)
+        steps.extend([(0.0, 0.0, 0.0)] * n)
+
+    for ep in range(400):
+        prevented = ep % 10 != 9
+        for d in range(40, 0, -1):  # d steps to the onset under forward
+            if prevented and d == 10:  # the reflex fires: backs off
+                steps.append((gamma ** (d - 1.0), 0.0, 0.0))
+                away(8)
+                break
+            if rng.uniform() < 0.1:  # the behaviour turns away
+                steps.append((gamma ** (d - 1.0), 0.0, 0.0))
+                away(5)
+                break
+            steps.append((gamma ** (d - 1.0), 1.0 if d == 1 else 0.0, 1.0 / 0.9))
+        else:  # in contact: under forward no new onset (value 0); then it backs off
+            away(8)
+    vA = np.array([x[0] for x in steps])
+    Y = np.stack([vA, np.zeros_like(vA)], axis=1)[:, :, None]
+    C = np.array([0.0] + [x[1] for x in steps[:-1]])[:, None]  # row t: the transition t-1 -> t
+    R = np.array([1.0] + [x[2] for x in steps[:-1]])[:, None]
+    cv = Hedge(2, [gamma], eta=eta, control_variate="member")
+    per_decision = Hedge(2, [gamma], eta=eta)
+    for t in range(len(Y)):
+        cv.step(Y[t], C[t] if t else None, R[t] if t else None)
+        per_decision.step(Y[t], C[t] if t else None, R[t] if t else None)
+    assert cv.L[0, 0] < 1e-18 and cv.L[1, 0] > 1.0, cv.L
+    assert cv.weights[0, 0] > 0.99, cv.weights
+    assert per_decision.weights[1, 0] > 0.99, per_decision.weights  # the bias the control variates remove
+
+
+def test_control_variate_is_checked():
+    with pytest.raises(ValueError, match="control_variate"):
+        Hedge(2, [0.5], control_variate="own")
+
+
 def test_off_policy_ratios_are_checked():
     hd = Hedge(2, [0.5])
     hd.step(np.zeros((2, 1)))

@@ -114,7 +114,8 @@ def test_td_learner_given_an_off_policy_question_is_refused():
               learner=LearnerDef(algorithm="td"))
 
 
-def test_off_policy_mixture_layer_weighs_its_losses_by_rho_of_each_row():
+@pytest.mark.parametrize("cv", [None, "member"])
+def test_off_policy_mixture_layer_weighs_its_losses_by_rho_of_each_row(cv):
     """A mixture of two members' off-policy GVFs (bump_fwd, about `forward`) and on-policy ones (bump): the layer's
     output is Hedge driven by hand with the members' outputs, the cumulants and, per GVF, rho_t computed by hand
     from row t's action and mu (1 / mu on forward, else 0; 1 for the on-policy GVF)."""
@@ -126,7 +127,7 @@ def test_off_policy_mixture_layer_weighs_its_losses_by_rho_of_each_row():
     layers = [LayerDef("a", FEATURES, question_groups(QUESTIONS, "a_")),
               LayerDef("b", FEATURES, question_groups(QUESTIONS, "b_"), alpha=0.6),
               LayerDef("mix", groups=question_groups(QUESTIONS, "m_"),
-                       mixture=MixtureDef(members=members, pool="gvf", eta=4.0))]
+                       mixture=MixtureDef(members=members, pool="gvf", eta=4.0, control_variate=cv))]
     topo = _topology(table, ranges, layers=layers)
     assert "rho/forward" in topo.used_signals()
     res = topo.run(table)
@@ -136,7 +137,7 @@ def test_off_policy_mixture_layer_weighs_its_losses_by_rho_of_each_row():
     width = np.array([np.subtract(*topo.ranges[n][::-1]) for n in ("m_bump_fwd_8", "m_bump_8")])
 
     def by_hand(R):
-        hd = Hedge(2, [1 - 1 / 8] * 2, form=GTD.form, pools=[0, 1], eta=4.0, scale=width ** 2)
+        hd = Hedge(2, [1 - 1 / 8] * 2, form=GTD.form, pools=[0, 1], eta=4.0, scale=width ** 2, control_variate=cv)
         return np.array([hd.step(res.predictions[t][[[col[n] for n in m] for m in members]],
                                  C[t] if t else None, R[t] if t and R is not None else None) for t in range(len(df))])
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from gvf.mixture import CONTROL_VARIATES
 from irobot.paths import conf_dir
 from transfer.sim2real import AdviserPlan, CalibrationPlan, TransferInputs
 from transfer.sim2real.arms import get_arm
@@ -83,6 +84,10 @@ def adviser_plan(cfg, arm=None):
             eta = getattr(B, name).eta
             if eta != "adaptive" and not (isinstance(eta, (int, float)) and not isinstance(eta, bool) and eta > 0):
                 raise ValueError(f"adviser.bank.{name}.eta: expected a number > 0 or 'adaptive', got {eta!r}")
+            cv = getattr(B, name).control_variate
+            if cv not in CONTROL_VARIATES:
+                raise ValueError(f"adviser.bank.{name}.control_variate: expected null, member or combination, got "
+                                 f"{cv!r}")
         hyps = hypotheses(B.scenes, B.arenas, B.also)
         bank = BankPlan(hypotheses=hyps, named=bank_named_nodes(hyps), combine=Combine(**vars(B.combine)),
                         safe=Combine(**vars(B.safe)), scratch_prior=float(B.scratch_prior))

@@ -101,12 +101,15 @@ class CombineConfig:
     """One online combination (gvf.mixture.Hedge): its learning rate on range-normalised losses (a number > 0,
     or `adaptive`: AdaHedge, no rate to choose), which GVFs share a weight per member (all | group | gvf), forgetting
     (half-life in steps; null: none), the targets' horizon (timescale: each GVF's 1/(1-gamma) steps, return: the
-    complete return, or a number of steps)."""
+    complete return, or a number of steps) and, off-policy, their control variate (null | member | combination)."""
 
     eta: Any = 1.0  # a number > 0 | adaptive
     pool: str = "all"
     half_life: Optional[float] = None
     horizon: Optional[str] = None  # timescale (null) | return | a number of steps
+    # off-policy targets with control variates (gvf.mixture: "Coverage, and control variates"): null (none) | member
+    # (each member's own prediction is V) | combination (the combination's)
+    control_variate: Optional[str] = None
 
 
 @dataclass

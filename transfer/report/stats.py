@@ -75,7 +75,7 @@ CELL = ["setting", "arm", "sim_domain", "learner"]
 #: -- selected -- when it takes two or more values among the counted runs (:func:`swept`); else it is fixed.
 HYPERPARAMETERS = ("learner.alpha", "learner.lam",
                    "adviser.bank.combine.eta", "adviser.bank.combine.pool", "adviser.bank.combine.horizon",
-                   "adviser.bank.combine.half_life", "adviser.bank.safe.eta", "adviser.bank.safe.pool",
+                   "adviser.bank.combine.half_life", "adviser.bank.combine.control_variate", "adviser.bank.safe.eta", "adviser.bank.safe.pool",
                    "adviser.bank.safe.horizon", "adviser.bank.safe.half_life", "adviser.bank.scratch_prior",
                    "adviser.bank.also")
 #: A list-valued setting: MLflow holds it flattened (``adviser.bank.also.0.arena`` ...); the report keys it by text.

@@ -42,6 +42,7 @@ class Combine:
     pool: str = "all"
     half_life: Optional[float] = None
     horizon: Optional[str] = None  # "timescale" (None) | "return" | steps
+    control_variate: Optional[str] = None  # off-policy targets: None | "member" | "combination" (gvf.mixture)
 
 
 @dataclass

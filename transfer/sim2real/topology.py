@@ -61,7 +61,7 @@ def arm_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, a
 def _mixture(combine, members: list, prior=None) -> MixtureDef:
     eta = combine.eta if combine.eta == "adaptive" else float(combine.eta)
     return MixtureDef(members=members, pool=combine.pool, eta=eta, prior=prior, horizon=combine.horizon,
-                      half_life=combine.half_life)
+                      half_life=combine.half_life, control_variate=combine.control_variate)
 
 
 def _bank_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, advisers: list, bank) -> ArmTopology:
