@@ -8,6 +8,8 @@ defaults:
   - adviser: none
   - experiment: pulses_boosting
   - grid: null  # grid=bank | safe: a declared grid the report selects from leave-one-log-out (conf/grid/)
+  # where a calibration's candidates run (transfer.calibration; null: local): calibrate/engine@transfer.calibration.engine=submitit
+  - /calibrate/engine@transfer.calibration.engine: null
   - override hydra/help: app
   - override hydra/sweeper: covering
   - _self_

@@ -133,6 +133,33 @@ def test_loo_calibration_never_reads_the_scored_log(compose, tmp_path, monkeypat
     assert len(list((tmp_path / "cache" / "calibrations").glob("calib-*.json"))) == 1
 
 
+@needs_real_logs
+def test_transfer_calibration_passes_the_search_settings_through(compose, tmp_path):
+    """transfer.calibration.{popsize, sigma0, converge, engine} reach the search as calibrate.* do: a population of
+    3 and a test that must hold after generation 1 (any improvement is below tol = 1e9, patience 1) stop a budget of
+    12 after 1 + 3 candidates; the cached result says so."""
+    import json
+
+    from transfer.sim2real import calibrate_sim
+
+    logs = sorted(CLEMSON.glob("LightBump_*.txt"))[:2]
+    pool = "[" + ",".join(str(p) for p in logs) + "]"
+    cfg = compose("experiment=lightbump_transfer", "adviser=frozen", f"real.path={logs[0]}",
+                  "transfer.calibration.mode=loo", f"transfer.calibration.logs={pool}", "transfer.calibration.budget=12",
+                  "transfer.calibration.max_s=4", "transfer.calibration.popsize=3", "transfer.calibration.sigma0=0.1",
+                  "transfer.calibration.converge={tol:1e9,patience:1}",
+                  "calibrate/engine@transfer.calibration.engine=local", *_small(tmp_path, "transfer.sim_duration_s=4"))
+    plan = adviser_plan(cfg)
+    calibrate_sim(plan.sim, plan.calibration, exclude=[logs[0]])
+    (path,) = (tmp_path / "cache" / "calibrations").glob("calib-*.json")
+    res = json.loads(path.read_text())["result"]
+    assert res["popsize"] == 3 and res["converged"] is True and res["converge"] == {"tol": 1e9, "patience": 1}
+    assert len(res["history"]) == 4 and res["generations"] == 1 and res["settings"]["sigma0"] == 0.1, res
+    with pytest.raises(ValueError, match="transfer.calibration.converge.patience"):
+        adviser_plan(compose("experiment=lightbump_transfer", "transfer.calibration.mode=loo",
+                             f"transfer.calibration.logs={pool}", "transfer.calibration.converge={tol:0.1,patience:0}"))
+
+
 def test_prior_arm_starts_as_the_adviser_and_learns_its_weight(compose, tmp_path):
     over = _small(tmp_path, "transfer.sim_duration_s=30", "transfer.real_max_s=30")
     cfg = compose("experiment=create_transfer", "adviser=prior", *over)

@@ -232,7 +232,9 @@ def pipeline_calibrations(overrides: list[str], n_jobs: int = 2, out: Path | Non
     :func:`transfer.sim2real.calibration.calibrated` with the arguments the pipeline's
     :func:`transfer.sim2real.calibrate_sim` gives it, so it is cached under the key the pipeline asks for (checked:
     the pipeline's own call then finds it cached), and checkpointed each generation, so the same command resumes a
-    stopped one.  Engine overrides (``engine=submitit``, ``calibrate.engine.*``) choose the engine.  Progress goes to
+    stopped one.  Engine overrides (``engine=submitit``, ``calibrate.engine.*``, or the pipeline's own
+    ``calibrate/engine@transfer.calibration.engine=...``) choose the engine; ``transfer.calibration.{popsize, sigma0,
+    converge}`` the search.  Progress goes to
     ``out`` (JSON)."""
     args = rewrite_list_args(list(overrides))
     eng_args = [a for a in args if a.startswith(("calibrate/engine=", "calibrate.engine."))]
@@ -242,6 +244,11 @@ def pipeline_calibrations(overrides: list[str], n_jobs: int = 2, out: Path | Non
     cfg = compose(rest, config_name="config")
     plan = adviser_plan(cfg)
     cp = plan.calibration
+    if cp.engine is not None:  # calibrate/engine@transfer.calibration.engine=...: the pipeline's own engine
+        if eng_args:
+            raise ValueError(f"transfer.calibrate.study calibrations: give the engine once, either "
+                             f"transfer.calibration.engine or calibrate.engine (got both: {eng_args})")
+        engine = Engine.from_node(cp.engine, "transfer.calibration.engine")
     if cp.mode != "loo":
         raise ValueError(f"transfer.calibrate.study calibrations: needs transfer.calibration.mode=loo (got "
                          f"{cp.mode!r})")
@@ -260,6 +267,7 @@ def pipeline_calibrations(overrides: list[str], n_jobs: int = 2, out: Path | Non
         node, key, cached = calibrated(plan.sim, pool, mapping=cp.mapping, budget=int(cp.budget), seed=int(cp.seed),
                                        cache_dir=Path(cp.cache_dir), n_jobs=n_jobs, max_s=cp.max_s,
                                        objective=cp.objective_node, params=cp.params, scene_search=cp.scene_search,
+                                       popsize=cp.popsize, sigma0=float(cp.sigma0), converge=cp.converge,
                                        engine=engine, progress=True)
         _, record = calibrate_sim(plan.sim, cp, excl)  # what the pipeline asks for: the same key, found cached
         if record.key != key:

@@ -12,8 +12,10 @@ from transfer.sim2real import AdviserPlan, CalibrationPlan, TransferInputs
 from transfer.sim2real.arms import get_arm
 from transfer.sim2real.bank import BankPlan, Combine, hypotheses, named_groups
 from transfer.sim2real.calibration import objectives
+from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.calibration.params import parse_params
 from transfer.sim2real.calibration.scene import SceneSearch
+from transfer.sim2real.calibration.search import Converge
 from transfer.sim2real.sessions import check_variation
 
 __all__ = ["transfer_inputs", "adviser_plan", "bank_named_nodes", "calibration_defaults", "objective_node"]
@@ -69,6 +71,11 @@ def objective_node(name: str = objectives.DEFAULT, **settings) -> dict:
     return node
 
 
+def _node(x):
+    """A config node as a plain dict (None stays None)."""
+    return None if x is None else OmegaConf.to_container(x, resolve=True) if OmegaConf.is_config(x) else x
+
+
 def adviser_plan(cfg, arm=None):
     """The :class:`transfer.sim2real.AdviserPlan` of a composed config: how many advisers the arm needs, from where
     (``adviser.uri``, else trained in the arm's simulator domain: ``sim.domain``, or ``ensemble_domain`` for the
@@ -111,6 +118,8 @@ def adviser_plan(cfg, arm=None):
                                   seed=int(C.seed), n_jobs=int(C.n_jobs), max_s=C.max_s,
                                   mapping=mapping if mapping and "options" in mapping else None,
                                   cache_dir=Path(cfg.paths.cache) / "calibrations", nested=bool(C.nested),
+                                  popsize=None if C.popsize is None else int(C.popsize), sigma0=float(C.sigma0),
+                                  converge=_node(C.converge), engine=_node(C.engine),
                                   objective=str(C.objective),
                                   # what the prediction objective's adviser learns: this experiment's questions,
                                   # features and the advisers' learner, scored with the evaluation's mask
@@ -123,6 +132,14 @@ def adviser_plan(cfg, arm=None):
     if n and not A.uri:
         calibration.check()
     if calibration.mode != "none":  # what the calibration fits and scores with (conf/calibrate/), resolved here
+        # the search's settings are checked here, before any adviser is trained
+        Converge.from_node(calibration.converge, "transfer.calibration.converge")
+        Engine.from_node(calibration.engine, "transfer.calibration.engine")
+        if calibration.popsize is not None and calibration.popsize < 2:
+            raise ValueError(f"transfer.calibration.popsize: expected an integer >= 2 or null, got "
+                             f"{calibration.popsize}")
+        if not calibration.sigma0 > 0:
+            raise ValueError(f"transfer.calibration.sigma0: expected a step size > 0, got {calibration.sigma0}")
         defaults = calibration_defaults()
         calibration.params, calibration.scene_search = defaults["params"], defaults["scene_search"]
         calibration.objective_node = objective_node(

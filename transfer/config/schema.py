@@ -167,6 +167,14 @@ class CalibrationConfig:
     # with mode=loo: also run, for every other log A of `logs`, a selection run calibrated without A and the scored
     # log (tag selection_for=A), so that the report can choose A's step size without A ever being read
     nested: bool = False
+    # the search (as `python -m transfer.calibrate`'s calibrate.*; docs/calibration.md): the CMA-ES population (null:
+    # 4 + 3 ln d), its initial step size in the unit box, a convergence test ({tol: T, patience: P}; null: the budget
+    # decides; with it the budget is the most it may spend) and where the candidates run (the engine: null is local
+    # with n_jobs workers; calibrate/engine@transfer.calibration.engine=submitit for submitit, SLURM on a cluster)
+    popsize: Optional[int] = None
+    sigma0: float = 0.25
+    converge: Optional[Any] = None
+    engine: Optional[Any] = None
 
 
 @dataclass

@@ -34,6 +34,10 @@ class CalibrationPlan:
     mapping: Optional[dict] = None
     cache_dir: Path = Path("runs/cache/calibrations")
     nested: bool = False
+    popsize: Optional[int] = None  # CMA-ES population (None: 4 + 3 ln d)
+    sigma0: float = 0.25  # CMA-ES initial step size in the unit box
+    converge: Optional[dict] = None  # the convergence test {tol, patience}; None: the budget decides
+    engine: Optional[dict] = None  # a calibrate.engine node (None: local, n_jobs workers)
     objective: str = "statistics"
     prediction: Optional[dict] = None
     # resolved from conf/calibrate/ by transfer.config.adviser_plan when mode != none: the parameter ranges

@@ -56,34 +56,35 @@ class Engine:
     keep_jobs: bool = False  # keep a finished job's files (pickled call and result, logs); a failed job keeps them
 
     @classmethod
-    def from_node(cls, node: dict | None) -> "Engine":
-        """The engine of a ``calibrate.engine`` node (``None``: local); a bad key or value is named."""
+    def from_node(cls, node: dict | None, where: str = "calibrate.engine") -> "Engine":
+        """The engine of a ``calibrate.engine`` node (``None``: local); a bad key or value is named (``where``: the
+        node's key)."""
         node = dict(node or {})
         known = {"name", "cluster", "folder", "jobs_per_generation", "timeout_min", "cpus_per_task", "mem_gb", "slurm",
                  "keep_jobs"}
         unknown = sorted(set(node) - known)
         if unknown:
-            raise ValueError(f"calibrate.engine: unknown key(s) {unknown} (known: {sorted(known)})")
+            raise ValueError(f"{where}: unknown key(s) {unknown} (known: {sorted(known)})")
         name = str(node.get("name", "local"))
         if name not in ENGINES:
-            raise ValueError(f"calibrate.engine.name: {name!r} (expected one of {list(ENGINES)}; choose with "
+            raise ValueError(f"{where}.name: {name!r} (expected one of {list(ENGINES)}; choose with "
                              f"calibrate/engine=local|submitit)")
         cluster = str(node.get("cluster", "local"))
         if cluster not in CLUSTERS:
-            raise ValueError(f"calibrate.engine.cluster: {cluster!r} (expected one of {list(CLUSTERS)})")
+            raise ValueError(f"{where}.cluster: {cluster!r} (expected one of {list(CLUSTERS)})")
         slurm = dict(node.get("slurm") or {})
         bad = sorted(set(slurm) - set(_SLURM_KEYS))
         if bad:
-            raise ValueError(f"calibrate.engine.slurm: unknown key(s) {bad} (known: {sorted(_SLURM_KEYS)}; other "
+            raise ValueError(f"{where}.slurm: unknown key(s) {bad} (known: {sorted(_SLURM_KEYS)}; other "
                              f"sbatch options go in calibrate.engine.slurm.additional_parameters)")
         jobs = node.get("jobs_per_generation")
         if jobs is not None and int(jobs) < 1:
-            raise ValueError(f"calibrate.engine.jobs_per_generation: must be >= 1 or null, got {jobs}")
+            raise ValueError(f"{where}.jobs_per_generation: must be >= 1 or null, got {jobs}")
         for k in ("timeout_min", "cpus_per_task"):
             if k in node and int(node[k]) < 1:
-                raise ValueError(f"calibrate.engine.{k}: must be >= 1, got {node[k]}")
+                raise ValueError(f"{where}.{k}: must be >= 1, got {node[k]}")
         if "mem_gb" in node and float(node["mem_gb"]) <= 0:
-            raise ValueError(f"calibrate.engine.mem_gb: must be > 0, got {node['mem_gb']}")
+            raise ValueError(f"{where}.mem_gb: must be > 0, got {node['mem_gb']}")
         return cls(name=name, cluster=cluster, folder=str(node.get("folder", cls.folder)),
                    jobs_per_generation=None if jobs is None else int(jobs),
                    timeout_min=int(node.get("timeout_min", cls.timeout_min)),

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import List, Optional, Sequence
 
 from transfer.sim2real.calibration import cache
+from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.inputs import MODES, OBJECTIVES, CalibrationPlan
 
 log = logging.getLogger(__name__)
@@ -88,7 +89,9 @@ def calibrate_sim(node: dict, plan: CalibrationPlan, exclude: Sequence[Path] = (
     out, key, cached = cache.calibrated(node, rest, mapping=plan.mapping, budget=int(plan.budget), seed=int(plan.seed),
                                       cache_dir=Path(plan.cache_dir), n_jobs=int(plan.n_jobs), max_s=plan.max_s,
                                       tracker=tracker, tags=tags, objective=plan.objective_node, params=plan.params,
-                                      scene_search=plan.scene_search)
+                                      scene_search=plan.scene_search, popsize=plan.popsize, sigma0=float(plan.sigma0),
+                                      converge=plan.converge,
+                                      engine=Engine.from_node(plan.engine, "transfer.calibration.engine"))
     out["domain"]["name"] = f"{node['domain'].get('name', '')}-{plan.label()}"
     log.info("sim calibrated (%s on %s, objective %s, key %s, %s)", plan.mode, [p.name for p in rest], plan.objective,
              key, "cached" if cached else "computed")

@@ -81,15 +81,21 @@ class Converge:
                              f"{self.patience!r}")
 
     @classmethod
-    def from_node(cls, node) -> "Converge | None":
-        """A ``calibrate.converge`` node (``{tol, patience}``) or None (no convergence test: the budget decides)."""
+    def from_node(cls, node, where: str = "calibrate.converge") -> "Converge | None":
+        """A ``calibrate.converge`` node (``{tol, patience}``) or None (no convergence test: the budget decides);
+        ``where`` names the node in errors."""
         if node is None or isinstance(node, cls):
             return node
+        if not hasattr(node, "keys"):
+            raise ValueError(f"{where}: expected {{tol: T, patience: P}} or null, got {node!r}")
         node = dict(node)
         unknown = sorted(set(node) - {"tol", "patience"})
         if unknown or "tol" not in node:
-            raise ValueError(f"calibrate.converge: expected {{tol: T, patience: P}} or null, got {node!r}")
-        return cls(tol=float(node["tol"]), patience=node.get("patience", 5))
+            raise ValueError(f"{where}: expected {{tol: T, patience: P}} or null, got {node!r}")
+        try:
+            return cls(tol=float(node["tol"]), patience=node.get("patience", 5))
+        except ValueError as e:
+            raise ValueError(str(e).replace("calibrate.converge", where, 1)) from None
 
 
 def improvement(generation_best: list[float], patience: int) -> float:
