@@ -44,6 +44,31 @@ def episodes(tmp_path_factory, handmade_adviser):
     return out
 
 
+def test_where_each_collision_began_partitions_the_collisions_as_a_plain_loop_reads_the_record(episodes):
+    """collisions.csv and control/collisions_<cause>: every onset once, classified from episode.parquet by a plain
+    loop over the 33 packets before it (the reflex's horizon): the reflex decided one -> in_response; else the
+    behaviour's forward at k-1 with the watched prediction below tau throughout -> missed; else other."""
+    metrics, out = episodes["reflex"]
+    ep = pd.read_parquet(out / "episode.parquet")
+    causes = pd.read_csv(out / "collisions.csv")
+    b = (ep["bump_left"] | ep["bump_right"]).to_numpy()
+    want = []
+    for k in range(len(b)):
+        if not b[k] or (k > 0 and b[k - 1]):
+            continue
+        lo = max(0, k - 33)
+        by, act, val = (ep[c].to_numpy()[lo:k] for c in ("decided_by", "decided_action", "watched"))
+        if (by == 1).any():
+            want.append((k, "in_response"))
+        elif k > 0 and act[-1] == 0 and by[-1] == 0 and val.max() < 0.5:
+            want.append((k, "missed"))
+        else:
+            want.append((k, "other"))
+    assert list(zip(causes["k"], causes["cause"])) == want and len(want) == metrics["control/collisions"] >= 1
+    assert sum(metrics[f"control/collisions_{c}"] for c in ("in_response", "missed", "other")) == len(want)
+    assert "control/collisions_missed" not in episodes["none"][0]  # no threshold: "missed" is not defined
+
+
 def test_summary_has_the_control_metrics_and_every_firing_is_logged(episodes):
     metrics, out = episodes["reflex"]
     summary = json.loads((out / "summary.json").read_text())["metrics"]

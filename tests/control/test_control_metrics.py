@@ -88,3 +88,25 @@ def test_would_have_bumped_is_counted_once_per_approach_and_contact_firings_apar
     assert m["control/cf_bump_approaches"] == len(hit) < n_hit == m["control/cf_bump_firings"]
     assert m["control/firings_in_contact"] == sum(bool(bump[x["k"]]) for x in firings) >= 2
     assert m["control/firings_per_min"] == len(firings) / (n * DT / 60)
+
+
+def test_collision_causes_by_hand():
+    """Three onsets built by hand, horizon 3: at k=4 the reflex decided packet 2 -> in_response; at k=10 the
+    behaviour drove forward from 7 with the prediction at most 0.4 < 0.5 -> missed; at k=16 the behaviour was
+    turning at 15 -> other; the same forward approach with the prediction at 0.6 (no firing) -> other."""
+    from transfer.control.metrics import collision_causes
+
+    n = 20
+    bump = np.zeros(n, bool)
+    bump[[4, 5, 10, 16]] = True
+    by = np.zeros(n, int)
+    by[2] = 1
+    action = np.zeros(n, int)
+    action[15] = 2
+    value = np.full(n, 0.1)
+    value[8] = 0.4
+    got = collision_causes(bump, by, action, value, 0.5, 3, 0.015)
+    assert list(got["k"]) == [4, 10, 16] and list(got["cause"]) == ["in_response", "missed", "other"]
+    assert got["max_value"].iloc[1] == 0.4 and (got["minute"] == 1).all()
+    value[8] = 0.6
+    assert list(collision_causes(bump, by, action, value, 0.5, 3, 0.015)["cause"]) == ["in_response", "other", "other"]

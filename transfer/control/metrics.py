@@ -18,7 +18,13 @@ r"""What an episode of prediction-driven control achieved, from its per-packet a
   before its packet.  ``cf_bump_approaches`` counts the approaches with at least one firing out of contact whose
   counterfactual bumped -- "the counterfactual would have bumped", once per approach (a lower bound: two walls
   avoided with no contact between them count once); ``cf_bump_firings`` counts such firings; the firings made while
-  a bumper is closed (``firings_in_contact``, never a false alarm: forward keeps the bumper closed) are counted apart.
+  a bumper is closed (``firings_in_contact``, never a false alarm: forward keeps the bumper closed) are counted apart;
+* where a collision **began** (:func:`collision_causes`, a threshold reflex only), from the H packets before its onset
+  k: ``in_response`` when the reflex decided any of them (its back-off or turn ran into something, or the collision
+  came as it ended), else ``missed`` when the robot drove forward into it (the behaviour's forward command at k-1)
+  and the watched prediction stayed below the threshold over all of them (the prediction did not see it coming),
+  else ``other`` (the behaviour turning or backing into something; or forward with the prediction at or above the
+  threshold without a firing).  The three partition the collisions.
 """
 from __future__ import annotations
 
@@ -27,7 +33,10 @@ import math
 import numpy as np
 import pandas as pd
 
-__all__ = ["onsets", "contact_ends", "firing_table", "episode_metrics", "minute_bins", "prediction_error", "FIRING_COLUMNS"]
+__all__ = ["onsets", "contact_ends", "firing_table", "episode_metrics", "minute_bins", "prediction_error", "FIRING_COLUMNS",
+           "collision_causes", "CAUSES"]
+
+CAUSES = ("in_response", "missed", "other")
 
 FIRING_COLUMNS = ["k", "t_s", "minute", "value", "threshold", "in_contact", "approach", "bump_within_horizon",
                   "cf_bump", "cf_first_s", "false_alarm", "prevented"]
@@ -75,8 +84,33 @@ def firing_table(firings: list, bump: np.ndarray, value: np.ndarray, threshold: 
     return pd.DataFrame(rows, columns=FIRING_COLUMNS)
 
 
-def episode_metrics(bump: np.ndarray, period_s: float, fired: pd.DataFrame) -> dict:
-    """The ``control/*`` metrics of an episode (the summary's and the MLflow run's)."""
+def collision_causes(bump: np.ndarray, by: np.ndarray, action: np.ndarray, value: np.ndarray, threshold: float,
+                     horizon: int, period_s: float, reflex: int = 1, forward: int = 0) -> pd.DataFrame:
+    """One row per collision (onset k): ``k``, ``t_s``, ``minute``, ``cause`` (one of :data:`CAUSES`, module
+    docstring), ``max_value`` (the watched prediction's largest value over the ``horizon`` packets before k).
+    ``by``, ``action``, ``value``: the decision made on each packet (who decided: ``reflex`` for the reflex; the action
+    code, ``forward`` for driving forward) and the watched prediction there."""
+    b = np.asarray(bump, dtype=bool)
+    by, action, value = np.asarray(by), np.asarray(action), np.asarray(value, dtype=float)
+    rows = []
+    for k in onsets(b):
+        lo = max(0, k - int(horizon))
+        w = slice(lo, k)
+        top = float(np.max(value[w])) if k > lo else float("nan")
+        if k > lo and np.any(by[w] == reflex):
+            cause = "in_response"
+        elif k > 0 and action[k - 1] == forward and by[k - 1] != reflex and top < threshold:
+            cause = "missed"
+        else:
+            cause = "other"
+        rows.append({"k": int(k), "t_s": k * period_s, "minute": int(k * period_s // 60.0) + 1, "cause": cause,
+                     "max_value": top})
+    return pd.DataFrame(rows, columns=["k", "t_s", "minute", "cause", "max_value"])
+
+
+def episode_metrics(bump: np.ndarray, period_s: float, fired: pd.DataFrame, causes: pd.DataFrame | None = None) -> dict:
+    """The ``control/*`` metrics of an episode (the summary's and the MLflow run's); with ``causes``
+    (:func:`collision_causes`), also ``control/collisions_<cause>`` and ``control/collisions_<cause>_first_min``."""
     n = len(bump)
     minute, length = minute_bins(n, period_s)
     on = onsets(bump)
@@ -112,6 +146,11 @@ def episode_metrics(bump: np.ndarray, period_s: float, fired: pd.DataFrame) -> d
         hit = known[known["cf_bump"].astype(bool) & ~known["in_contact"].astype(bool)] if len(known) else known
         out["control/cf_bump_firings"] = float(len(hit))
         out["control/cf_bump_approaches"] = float(hit["approach"].nunique()) if len(hit) else 0.0
+    if causes is not None:
+        for c in CAUSES:
+            mine = causes[causes["cause"] == c]
+            out[f"control/collisions_{c}"] = float(len(mine))
+            out[f"control/collisions_{c}_first_min"] = float(np.sum(mine["minute"] == 1))
     return out
 
 

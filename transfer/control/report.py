@@ -49,6 +49,7 @@ import pandas as pd
 from gvf.evaluation import mean_ci
 from transfer.control.curve import choose_threshold, curve_markdown, curve_table
 from transfer.control.matching import run_threshold
+from transfer.control.metrics import CAUSES
 from transfer.control.plots import plot_collisions_per_minute, plot_operating_curve
 from transfer.infra.tracking import Tracker, resolve_uri, search_all, sweep_tag
 
@@ -189,7 +190,8 @@ def build_control_report(episodes: pd.DataFrame, max_false_alarms_per_min: float
         total = _ci(g.get("control/collisions", pd.Series(dtype=float)))
         row["collisions"] = total["mean"]
         for key in ("false_alarms_per_min", "firings", "firings_per_min", "firings_in_contact", "cf_bump_approaches",
-                    "cf_bump_firings", "prevented", "first_prevented_s", "collisions_per_min"):
+                    "cf_bump_firings", "prevented", "first_prevented_s", "collisions_per_min",
+                    *(f"collisions_{c}_first_min" for c in CAUSES)):
             _put(row, key, _ci(g.get(f"control/{key}", pd.Series(dtype=float))))
         if "control/first_prevented_s" in g:
             row["seeds_with_a_prevented_bump"] = int(np.isfinite(g["control/first_prevented_s"].to_numpy(float)).sum())
@@ -330,6 +332,18 @@ def _md(table: pd.DataFrame, doc: dict, target: str) -> str:
                         f"{_fmt(r.get(k))} [{_fmt(r.get(k + '_ci_low'))}, {_fmt(r.get(k + '_ci_high'))}]")
         lines.append(f"| {r['cell']} | {ci('firings')} | {ci('cf_bump_approaches')} | {ci('cf_bump_firings')} "
                      f"| {ci('firings_in_contact')} | {ci('prevented')} | {ci('first_prevented_s')} |")
+    caused = [r for _, r in table.iterrows() if np.isfinite(r.get("collisions_missed_first_min", np.nan))]
+    if caused:
+        lines += ["", "Where the first-minute collisions began (mean over seeds [95 % CI]; `transfer.control.metrics`): "
+                  "the reflex's response under way in the horizon before the onset; missed: driving forward with the "
+                  "watched prediction below τ throughout; other: the behaviour turning or backing, or forward above τ "
+                  "without a firing.", "", "| cell | collisions, 1st min | in the response | missed (forward, below τ) "
+                  "| other |", "|---|---|---|---|---|"]
+        for r in caused:
+            ci = lambda k: ("–" if not np.isfinite(r.get(k, np.nan)) else  # noqa: E731
+                            f"{_fmt(r.get(k))} [{_fmt(r.get(k + '_ci_low'))}, {_fmt(r.get(k + '_ci_high'))}]")
+            lines.append(f"| {r['cell']} | {_fmt(r.get('collisions_first_min'))} | "
+                         + " | ".join(ci(f"collisions_{c}_first_min") for c in CAUSES) + " |")
     randoms = [(c, d["row"]) for c, d in doc["cells"].items() if d["row"].get("reference_cell")]
     if randoms:
         lines += ["", "The random reflex against the cell whose firing rate it matches (per seed; reference minus "

@@ -30,6 +30,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from gvf.evaluation import mean_ci
+from irobot.actions import FORWARD
 from irobot.paths import conf_dir
 from irobot.provenance import git_commit, machine_kind
 from sim.config import load
@@ -39,7 +40,7 @@ from transfer.control.arm import control_topology
 from transfer.control.episode import run_episode
 from transfer.control.loop import BY_REFLEX, ControlLoop
 from transfer.control.matching import matched_rate
-from transfer.control.metrics import episode_metrics, firing_table, onsets, prediction_error
+from transfer.control.metrics import collision_causes, episode_metrics, firing_table, onsets, prediction_error
 from transfer.control.plots import plot_episode, plot_prediction_error
 from transfer.control.reflex import RandomReflex, ReflexDef, make_reflex
 from transfer.experiments.common import run_tags, sweep_name, tracker_for
@@ -140,7 +141,10 @@ def run(cfg, out_dir: Path) -> dict:
                                   progress=bool(cfg.progress))
         rec, bump = episode.record, episode.bump
         fired = firing_table(episode.firings, bump, rec["value"], _threshold(rdef), episode.horizon, period)
-        metrics = episode_metrics(bump, period, fired)
+        causes = (collision_causes(bump, rec["by"], rec["action"], rec["value"], _threshold(rdef), episode.horizon,
+                                   period, reflex=BY_REFLEX, forward=FORWARD)
+                  if np.isfinite(_threshold(rdef)) else None)  # "missed" needs a threshold
+        metrics = episode_metrics(bump, period, fired, causes)
         metrics.update({f"perf/{k}": float(v) for k, v in episode.timing.items()})
         metrics["control/reflex_share"] = float(np.mean(rec["by"] == BY_REFLEX))
         if isinstance(reflex, RandomReflex):  # the rate it was set to, and its coin's probability per idle packet
@@ -148,6 +152,9 @@ def run(cfg, out_dir: Path) -> dict:
             metrics["control/reflex_q"] = reflex.q
         files = _write(cfg, out_dir, topo, episode, fired, metrics, rdef, run.run_id, tracker.uri,
                        adviser_ids(advisers, plan.uris), rate_tags)
+        if causes is not None:  # where each collision began
+            files.append(out_dir / "collisions.csv")
+            causes.to_csv(files[-1], index=False)
         run.log_metrics({k: v for k, v in metrics.items() if np.isfinite(v)})
         minutes = sorted(int(k.rsplit("/", 1)[1]) for k in metrics if k.startswith("control/collisions_per_min/"))
         run.log_points((f"curve/{what}", metrics[f"control/{what}/{m}"], m) for m in minutes

@@ -1,5 +1,5 @@
 #!/bin/bash
-# Issue 25, Deliver 1: the validation scenes of the safety rule (set V), declared 2026-12-25 05:25 before any run on
+# Issue 25, Deliver 1: the validation scenes of the safety rule (set V), declared 2026-12-25 05:13 before any run on
 # them: scenes that no hypothesis of the bank covers (the bank: wall or corner x distance 0.15-0.31 m, spinning at a
 # constant speed; box room spinning or wandering; wall wandering), the `reality` domain, 46 s as the real logs.
 set -e
