@@ -188,8 +188,10 @@ class TransferConfig:
     sweep: Optional[str] = None  # tag grouping the runs of one sweep (default: the Hydra sweep folder's name)
     real_max_s: Optional[float] = None  # learn from the first seconds of the real log only
     arms: List[str] = field(default_factory=lambda: ["none", "frozen"])  # the arms experiment=smoke runs in-process
-    # what the scored log is: "real" (a robot log; the report scores it) or "sim" (a simulated session, used only to
-    # choose hyperparameters before any real data exists: the report's "chosen in simulation" rule)
+    # what the scored log is: "real" (a robot log; the report scores it), "sim" (a simulated session, used only to
+    # choose hyperparameters before any real data exists: the report's "chosen in simulation" rule) or "validation"
+    # (a log, typically simulated, of a scene the bank's hypotheses do not cover, used only to choose safety settings
+    # such as adviser.bank.scratch_prior by their worst case there; never scored: transfer/report/stats.py)
     log_role: str = "real"
     jumpstart_s: float = 5.0  # the transfer metric "jumpstart": NRMSE over the first seconds of the log
     # per-seed variation of the simulated sessions the advisers learn from, each setting uniform in [low, high];

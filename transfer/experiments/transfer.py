@@ -52,6 +52,11 @@ from transfer.sim2real.reallogs import read_real_log
 
 log = logging.getLogger(__name__)
 
+#: What the log of a run is (``transfer.log_role``; ``transfer.report.stats``): ``real``, a robot log the report
+#: scores; ``sim``, a simulated session used only to choose hyperparameters; ``validation``, a log (typically
+#: simulated) of a scene the bank's hypotheses do not cover, used only to choose safety settings, never scored.
+LOG_ROLES = ("real", "sim", "validation")
+
 __all__ = ["run", "load_real", "stage_tags"]
 
 
@@ -105,10 +110,12 @@ def mean_learning_curve(details: dict) -> tuple[np.ndarray, np.ndarray]:
 
 def run(cfg, out_dir: Path) -> dict:
     T = cfg.transfer
+    if T.log_role not in LOG_ROLES:  # before anything is built: a misspelt role fails at once
+        raise ValueError(f"transfer.log_role: '{T.log_role}' (expected one of {', '.join(map(repr, LOG_ROLES))}: a "
+                         "scored robot log, a simulated session to choose hyperparameters on, a scene the bank does "
+                         "not cover to choose safety settings on)")
     inputs = transfer_inputs(cfg)
     plan = adviser_plan(cfg, inputs.arm)
-    if T.log_role not in ("real", "sim"):
-        raise ValueError(f"transfer.log_role: '{T.log_role}' (expected 'real' or 'sim')")
     log_table, report, path = load_real(cfg)
     table, ranges = question_table(log_table, inputs.questions, inputs.features, str(path))
     tracker = tracker_for(cfg)

@@ -141,6 +141,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     hps = stats.swept(df)
     df, superseded = latest_per_point(df, hps)
     pl = stats.per_log(df, hps)
+    safety = stats.safety_choices(pl, hps)  # the safety settings' worst case on the validation scenes, per cell
     sel = {rule: stats.select(pl, hps, rule) for rule in stats.RULES}
     rat = {rule: stats.ratios(sel[rule]) for rule in stats.RULES}
     unpaired_all = {rule: stats.ratios(sel[rule], keep_unpaired=True) for rule in stats.RULES}
@@ -164,10 +165,14 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     domains = df[df.arm != BASELINE].groupby(["setting", "arm"]).sim_domain.nunique().to_dict()
     # how each arm's settings were chosen (transfer.report.protocol): by the rule, or fixed; flag the unselected
     # settings a cell's runs differ in
-    chosen = protocol.chosen_on(df, hps, CELL_COLS)
+    chosen = protocol.chosen_on(df, hps, CELL_COLS, safety=safety)
     for row in chosen:
         row["key"] = cell_key(row["arm"], row["learner"], row["setting"], row["sim_domain"], n_settings,
                               domains.get((row["setting"], row["arm"]), 1) > 1)
+        w = _safety_warning(row["key"], safety.get(tuple(row[c] for c in CELL_COLS)))
+        if w:
+            warnings.append(w)
+            log.warning("%s", w)
     selected_in = {r["key"]: [h for h in hps if h in r["selected"]] for r in chosen}  # what the rule chose per cell
     for w in protocol.differences(chosen, lambda r: r["key"]):
         warnings.append(w)
@@ -201,6 +206,8 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
                  ["none"], "nested_selection": bool(cell_pl.nested_needed.any()),
                  "per_log": _per_log_doc(real_pl, hps, pl, cell), "selected": {}, "log_status": {}, "runs_used": {},
                  "n_logs_scored": {}, "ratios": {}, "transfer_metrics": {}}
+        if cell in safety:
+            entry["safety"] = safety[cell]
         nested_pl = cell_pl[cell_pl.selection_for != ""]
         if len(nested_pl):
             entry["per_log_selection"] = {a: _per_log_doc(g, hps, None, cell)
@@ -281,6 +288,16 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     table.attrs["zero_shot"] = _zero_shot_table(zero_shot_rows, diag, hps)
     doc["diagnostics"] = {name: col[len("metrics."):] for name, col in diag.items()}
     return table, metrics, doc
+
+
+def _safety_warning(key: str, choice: dict | None) -> str:
+    """The warning for a cell whose safety settings were not chosen on validation scenes (``stats.safety_choice``):
+    the rules then select them on the scored logs, which the bank covers ("" when chosen, or none varies)."""
+    if not choice or not choice["settings"] or choice["status"] == stats.CHOSEN:
+        return ""
+    names = " and ".join(choice["settings"])
+    what = "is a safety setting" if len(choice["settings"]) == 1 else "are safety settings"
+    return f"{names} {what}, selected here on logs the bank covers ({choice['status']}) in {key}"
 
 
 def _zero_shot_table(rows: list, diag: dict, hps) -> pd.DataFrame:

@@ -23,7 +23,7 @@ from transfer.sim2real.arms import BASELINE
 
 log = logging.getLogger(__name__)
 
-__all__ = ["report", "main", "answer_lines"]
+__all__ = ["report", "main", "answer_lines", "safety_lines"]
 
 
 def report(target: str, tracking_uri: str = "sqlite:///runs/mlflow.db", out_root: Path = Path("runs/reports"),
@@ -173,7 +173,7 @@ def main(argv=None) -> int:
     links = df.attrs.get("dashboard", {}).get("links", {})
     steps = dashboard.next_steps(resolve_uri(a.tracking_uri), out_dir / "report.md", again, links)
     if a.answer:
-        print("\n".join(steps[1:] + [""] + answer_lines(df.attrs["answer"], out_dir)))
+        print("\n".join(steps[1:] + [""] + answer_lines(df.attrs["answer"], out_dir, df.attrs.get("doc"))))
         return 0
     pd.set_option("display.width", 200)
     for setting, g in df.groupby("setting"):
@@ -181,15 +181,30 @@ def main(argv=None) -> int:
         print(g[[c for c in PRINT_COLS if c in g]].to_string(index=False, float_format="%.3f"))
         for s in g.get("sentence", pd.Series(dtype=object)).dropna():
             print(f"  {s}")
+        for line in safety_lines(df.attrs.get("doc"), list(g.key)):
+            print(f"  {line}")
     print("\n".join(steps))
     return 0
 
 
-def answer_lines(the, out_dir: Path) -> list[str]:
-    """The end of ``--answer``: what the table is, the table, the sentence, the figure's and the report's paths."""
+def safety_lines(doc: dict | None, keys=None) -> list[str]:
+    """One line per cell (of ``keys``, default all) whose safety setting was chosen by its worst case on the
+    validation scenes: ``safe: scratch_prior=0.99 chosen by the worst case on the validation scenes A, B``."""
+    cells = (doc or {}).get("cells", {})
+    out = []
+    for key in cells if keys is None else keys:
+        said = stats.safety_text(cells.get(key, {}).get("safety") or {})
+        if said:
+            out.append(f"{key}: {said}")
+    return out
+
+
+def answer_lines(the, out_dir: Path, doc: dict | None = None) -> list[str]:
+    """The end of ``--answer``: what the table is, the table, the sentence, the safety settings chosen on validation
+    scenes (``doc``: the report document), the figure's and the report's paths."""
     lines = [f"{the.title}: AUC ratio = area under the NRMSE learning curve, arm / from scratch (below 1: learns "
              "faster), each arm at its settings selected leave-one-log-out (the rest fixed by the config: report.md, "
-             "\"How each arm's settings were chosen\")", *the.table(), the.sentence]
+             "\"How each arm's settings were chosen\")", *the.table(), the.sentence, *safety_lines(doc)]
     fig = out_dir / "ratios_per_log.png"
     if fig.exists():
         lines.append(f"figure: {dashboard.rel_path(fig)}  (the ratio per arm and log)")

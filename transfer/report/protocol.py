@@ -7,7 +7,8 @@ runs say what each setting was (their MLflow params); this module sorts them, pe
 learner), into
 
 * **selected**: the swept hyperparameters (``stats.swept``) that vary among the cell's runs, chosen per scored log by
-  the rule (a swept one that does not vary in the cell is fixed there);
+  the rule (a swept one that does not vary in the cell is fixed there) -- a safety setting (``stats.SAFETY_SETTINGS``)
+  chosen by its worst case on the validation scenes (``stats.safety_choice``) is listed with those scenes instead;
 * **fixed**: an arm setting (``learner.*``, ``adviser.*``, ``reflex.*``; for the arm ``none`` only ``learner.*``, the
   adviser settings of the other arms only where they apply: ``adviser.bank.*`` for ``bank`` / ``safe``) with one value
   in all of the cell's counted runs: set by the config, not by the protocol (when it was set, and on what, the config
@@ -27,9 +28,10 @@ import pandas as pd
 
 from transfer.report import stats
 
-__all__ = ["arm_settings", "chosen_on", "differences", "PER_FOLD", "LOO"]
+__all__ = ["arm_settings", "chosen_on", "differences", "PER_FOLD", "LOO", "WORST_CASE"]
 
 LOO = "leave one log out (chosen on the other real logs)"  # what the headline rule chose a swept setting on
+WORST_CASE = "worst case on the validation scenes ({logs})"  # what a safety setting was chosen on (stats, point 3)
 
 PREFIXES = ("learner.", "adviser.", "reflex.")
 PER_FOLD = ("adviser.logs", "adviser.logs_loo")  # the protocol varies them per leave-one-out fold
@@ -64,10 +66,14 @@ def _values(g: pd.DataFrame, setting: str) -> list[str]:
     return sorted({str(v) for v in col if not (isinstance(v, float) and pd.isna(v)) and v is not None})
 
 
-def chosen_on(runs: pd.DataFrame, hps: Sequence[str], cell_cols: Sequence[str], rule_text: str = LOO) -> list[dict]:
+def chosen_on(runs: pd.DataFrame, hps: Sequence[str], cell_cols: Sequence[str], rule_text: str = LOO,
+              safety: dict | None = None) -> list[dict]:
     """Per cell: ``{cell columns..., "selected": {hp: rule_text}, "fixed": {setting: value},
-    "unselected_varying": {setting: [values]}}`` over ``runs`` (the counted runs, one per point)."""
+    "unselected_varying": {setting: [values]}}`` over ``runs`` (the counted runs, one per point).  ``safety``: {cell
+    (a tuple of ``cell_cols`` values): ``stats.safety_choice``}; a safety setting it chose is "selected" on
+    :data:`WORST_CASE`."""
     hps = list(hps)
+    safety = safety or {}
     out = []
     for key, g in runs.groupby(list(cell_cols), dropna=False):
         key = key if isinstance(key, tuple) else (key,)
@@ -91,9 +97,18 @@ def chosen_on(runs: pd.DataFrame, hps: Sequence[str], cell_cols: Sequence[str], 
                 fixed[s] = vals[0]
             elif len(vals) > 1:
                 varying[s] = vals
-        row.update({"selected": {h: rule_text for h in selected}, "fixed": fixed, "unselected_varying": varying})
+        row.update({"selected": {h: _chosen_by(h, safety.get(key), rule_text) for h in selected}, "fixed": fixed,
+                    "unselected_varying": varying})
         out.append(row)
     return out
+
+
+def _chosen_by(h: str, safety: dict | None, rule_text: str) -> str:
+    """What a selected setting was chosen on: the validation scenes for a safety setting chosen there, else the
+    rule's text."""
+    if safety and safety.get("status") == stats.CHOSEN and h in safety.get("chosen", {}):
+        return WORST_CASE.format(logs=", ".join(safety["validation_logs"]))
+    return rule_text
 
 
 def differences(chosen: list[dict], label) -> list[str]:

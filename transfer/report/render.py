@@ -69,6 +69,9 @@ REPORT_JSON_KEYS = """report.json: {"target", "title", "swept": [hyperparameters
                                      "n_running", "status" ("ok"|"failed"|"running"), "seeds_vary",
                                      "ratio" (to the baseline at the same values, both complete; else null)}]},
                   ["per_log_selection": {HELD_OUT_LOG: {LOG: [... as per_log]}},]
+                  ["safety": {"settings": [safety settings], "chosen": {setting: value}, "worst": {VALUE: ratio},
+                              "per_log": {VALUE: {VALIDATION_LOG: ratio}}, "others": {VALUE: {hyperparameter: value}},
+                              "baseline": {hyperparameter: value}, "validation_logs": [logs], "status"},]
                   "selected": {"loo"|"sim"|"oracle": {LOG: {hyperparameter: value}}},
                   "log_status": {"loo"|"sim"|"oracle": {LOG: {"status": outcome, "detail"}}},
                   "runs_used": {"loo"|"sim"|"oracle": {LOG: {"scored": [run ids], "selection": [run ids]}}},
@@ -107,7 +110,13 @@ undetermined (both kinds).  zero_shot (cells whose arm has advisers): the advise
 "td_error_5s" (adviser/td_error_5s: its RMS TD error over the first 5 s, normalised; another window, another name)
 and, for the bank arms, "bank_settle_s" (bank/settle_s); per log the mean over the runs scored there at the
 LOO-selected values (its "n_runs"), null unless every one of them has it ("missing": on how many runs it lacks);
-"mean": the plain mean over the logs that have it, "n_logs" of them (of the cell's "of_logs" real logs)."""
+"mean": the plain mean over the logs that have it, "n_logs" of them (of the cell's "of_logs" real logs).  safety
+(cells in which a safety setting, adviser.bank.scratch_prior, varies): its choice by the worst case on the validation
+scenes (runs with transfer.log_role=validation: scenes the bank does not cover, never scored); VALUE: the value's text
+(scratch_prior=0.99); per validation log the ratio AUC(cell at VALUE, "others" chosen there by the best mean AUC over
+the validation logs) / AUC(baseline at "baseline"); "worst": its largest; "chosen": the value with the smallest
+worst; every rule then selects only among the cell's configurations at it; "status": "chosen" or why not (then the
+rules select the setting on the scored logs and "warnings" says so)."""
 
 
 def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: str = "",
@@ -157,6 +166,7 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
     cols = [c for c in MD_COLS if c != "status"] + diag_cols + ["status"]
     lines.append(_markdown(shown, cols))
     lines += _chosen_on_lines(doc)
+    lines += _safety_lines(doc)
     sentences = [c["sentence"] for c in doc["cells"].values() if c.get("sentence")]
     if sentences:
         lines.append("\n" + "\n".join(f"- {s}." for s in sentences) + "\n")
@@ -300,6 +310,36 @@ def _chosen_on_lines(doc: dict) -> list[str]:
         var = "; ".join(f"**`{k}`** ∈ {{{', '.join(v)}}}" for k, v in c["unselected_varying"].items()) or "–"
         out.append(f"| {key} | {sel} | {short(c['fixed'])} | {var} |")
     return out + [""]
+
+
+def _safety_lines(doc: dict) -> list[str]:
+    """The table "Safety settings" (``stats.safety_choice``): per cell and value of its safety settings, the worst AUC
+    ratio to from scratch over the validation scenes, the ratio on each, the other settings chosen at it, the chosen
+    value marked; a line per cell where none was chosen, with why."""
+    cells = {k: c["safety"] for k, c in doc.get("cells", {}).items() if c.get("safety")}
+    logs = sorted({lg for s in cells.values() for lg in s["validation_logs"]})
+    rows, skipped = [], []
+    for key, s in cells.items():
+        chosen = stats.hp_text(tuple(s["chosen"].values()), list(s["chosen"])) if s["chosen"] else None
+        for value, worst in s["worst"].items():
+            mark = (lambda x: f"**{x}**") if value == chosen else (lambda x: x)
+            per = [f"{s['per_log'][value][lg]:.3f}" if lg in s["per_log"][value] else "–" for lg in logs]
+            others = stats.hp_text(tuple(s["others"][value].values()), list(s["others"][value]))
+            rows.append(f"| {key} | {mark(value)} | {mark(f'{worst:.3f}')} | {' | '.join(per)} | {others} | "
+                        f"{'yes' if value == chosen else ''} |")
+        if s["status"] != stats.CHOSEN:
+            skipped.append(f"- {key}: {', '.join(s['settings'])} not chosen on validation scenes ({s['status']}): "
+                           "selected by the rules on the scored logs, which the bank covers.")
+    if not rows and not skipped:
+        return []
+    out = ["\nSafety settings: the worst AUC ratio on the validation scenes per value (AUC(arm) / AUC(none) on each "
+           "validation log, a scene the bank does not cover: `transfer.log_role=validation`, never scored; the other "
+           "settings at each value chosen by the best mean AUC over the validation logs; the chosen value, in bold, "
+           "has the smallest worst ratio, and every rule selects only among the arm's configurations at it).\n"]
+    if rows:
+        out += ["| arm | value | worst ratio | " + " | ".join(logs) + " | other settings at it | chosen |",
+                "|---|---|---|" + "---|" * len(logs) + "---|---|", *rows, ""]
+    return out + skipped + ([""] if skipped else [])
 
 
 def _wrap(title: str) -> str:

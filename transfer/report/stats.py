@@ -4,7 +4,9 @@ no failed or missing result is averaged away.
 Input: one row per counted run (``transfer.report.runs_table`` + scores: the latest run of each config, whatever its
 status), with ``run_id``, ``status`` (MLflow's), the cell columns ``setting``, ``arm``, ``sim_domain``, ``learner``
 (the step-size rule: ``fixed`` or ``autostep``), the log columns ``log_role`` (``real``: a robot log that is scored;
-``sim``: a simulated session used only to choose hyperparameters) and ``real_log``, ``seed``, the swept
+``sim``: a simulated session used only to choose hyperparameters; ``validation``: a log, typically simulated, of a
+scene the bank's hypotheses do not cover, used only to choose safety settings, point 3) and ``real_log``, ``seed``,
+the swept
 hyperparameters (:data:`HYPERPARAMETERS`: ``learner.alpha``, ``learner.lam`` and the bank's combination settings,
 numbers or texts; detected: a column is swept when it takes more than one value),
 the scores ``auc`` (mean over the run's GVFs of the area under the NRMSE curve), ``final`` (NRMSE over the second half
@@ -44,11 +46,22 @@ comma-separated basenames of the real logs the run's simulator calibration read;
    is nothing to choose and every rule scores the one configuration.  Guard: every run used for A (scored or
    selecting) whose calibration is not ``all`` (which reads A by design, and is labelled optimistic) must not name A
    in ``calibration_logs``; one that does raises :class:`LeakageError`.
-3. **Ratios** (:func:`ratios`): per real log where *both* the arm and the baseline were scored, AUC(arm) /
+3. **Safety settings** (:data:`SAFETY_SETTINGS`: the safe arm's prior weight on learning from scratch) are selected
+   by their worst case over validation scenes that the bank does not cover (:func:`safety_choice`), not by a mean
+   over the scored logs: on logs the bank covers its advice is good, so the less weight on scratch the better there,
+   and choosing on them picks the least safety -- the opposite of what the setting is for.  Per value v of the
+   setting: the cell's other swept values chosen at v by the best mean AUC over the validation logs (as the rules
+   choose, among the configurations complete on every one of them); per validation log L the ratio AUC(cell at v, L)
+   / AUC(baseline, L), the baseline at its own best mean over the validation logs; worst(v) = the largest of these
+   ratios; the chosen v* = the smallest worst(v) (ties: the first in sorted order).  Every rule (``loo``, ``sim``,
+   ``oracle``) then chooses only among the cell's configurations at v*.  Validation runs are never scored and never
+   enter a rule's pool.  A cell without a choice (no validation runs, none of the baseline on them, nothing complete
+   there) is selected as before, on the logs the bank covers, and the report warns.
+4. **Ratios** (:func:`ratios`): per real log where *both* the arm and the baseline were scored, AUC(arm) /
    AUC(baseline) at each one's selected values, where the baseline is the from-scratch arm ``none`` with fixed step
    sizes; then the mean over those logs (their number is the ``n`` of the interval) with a 95 % Student-t interval and
    a 95 % bootstrap interval over logs (``scipy.stats.bootstrap``, percentile, 10,000 resamples).
-4. **Transfer metrics** (Taylor & Stone 2009, JMLR 10, Sec. 2.1), per arm against the baseline, paired per log at the
+5. **Transfer metrics** (Taylor & Stone 2009, JMLR 10, Sec. 2.1), per arm against the baseline, paired per log at the
    selected values: jumpstart (NRMSE over the first seconds), asymptotic performance (final NRMSE), total reward (the
    AUC), the transfer ratio (the AUC ratio) and the time to threshold (:func:`time_to_threshold`), from which the
    robot time saved, 1 - t_arm / t_baseline, with the direction of its bound under censoring
@@ -67,7 +80,8 @@ from gvf.evaluation import mean_ci
 __all__ = ["CELL", "HYPERPARAMETERS", "RULES", "OUTCOMES", "NESTED_FIX", "LeakageError", "run_state", "swept",
            "per_log", "select", "ratios", "interval", "time_to_threshold", "robot_time_saved", "saving_bound",
            "smooth", "baseline_of", "hp_text", "hp_value", "has_value", "same_value", "hp_name", "hp_fmt",
-           "LIST_SETTINGS"]
+           "LIST_SETTINGS", "SAFETY_SETTINGS", "VALIDATION", "CHOSEN", "NO_VALIDATION", "safety_settings",
+           "safety_choice", "safety_choices", "safety_text"]
 
 CELL = ["setting", "arm", "sim_domain", "learner"]
 #: The settings the rule can select, each scored log's values chosen together: the real GVFs' step size and trace
@@ -80,6 +94,14 @@ HYPERPARAMETERS = ("learner.alpha", "learner.lam",
                    "adviser.bank.also")
 #: A list-valued setting: MLflow holds it flattened (``adviser.bank.also.0.arena`` ...); the report keys it by text.
 LIST_SETTINGS = ("adviser.bank.also",)
+#: The settings that make an arm safe rather than fast (the prior weight on learning from scratch): selected by their
+#: worst case over validation scenes the bank does not cover (:func:`safety_choice`).  Selected on logs the bank
+#: covers, a safety setting picks the least safety: there the less weight on scratch, the better.
+SAFETY_SETTINGS = ("adviser.bank.scratch_prior",)
+#: The ``log_role`` of the runs the safety settings are chosen on: logs of scenes the bank does not cover.
+VALIDATION = "validation"
+CHOSEN = "chosen"  # the status of a safety choice that was made
+NO_VALIDATION = "no validation runs: transfer.log_role=validation"
 RULES = ("loo", "sim", "oracle")
 BASELINE_ARM = "none"
 SCORES = ("auc", "final", "jumpstart")
@@ -351,22 +373,135 @@ def _select_one(cell, g: pd.DataFrame, log: str, hps, rule: str) -> dict:
     return _outcome(cell, log, rule, hps, status, detail, choice, row, scored=row.all_run_ids, selection=_ids(pool))
 
 
+def _keyed(rows: pd.DataFrame, hps) -> pd.DataFrame:
+    """``rows`` with ``_hp``: each row's configuration (:func:`_key`) over ``hps``."""
+    return rows.assign(_hp=[_key(r, hps) for _, r in rows.iterrows()] if len(rows) else [])
+
+
+def safety_settings(rows: pd.DataFrame, hps: Sequence[str]) -> list:
+    """The safety settings (:data:`SAFETY_SETTINGS`) among the swept ``hps`` that take two or more values in
+    ``rows`` (one cell's): a safety setting with one value in a cell is fixed there, nothing to choose."""
+    return [h for h in hps if h in SAFETY_SETTINGS and h in rows
+            and len({hp_value(x) for x in rows[h]} - {None}) > 1]
+
+
+def _validation(rows: pd.DataFrame, hps) -> pd.DataFrame:
+    """The ordinary (not nested) rows of validation logs, keyed by configuration."""
+    return _keyed(rows[(rows.log_role == VALIDATION) & (rows.selection_for == "")], hps)
+
+
+def safety_choice(cell_rows: pd.DataFrame, base_rows: pd.DataFrame, hps: Sequence[str]) -> dict:
+    """The value of a cell's safety settings chosen by its worst case on the validation logs (module docstring, point
+    3), from the per-log rows (:func:`per_log`) of the cell and of the baseline cell of its setting.
+
+    Returns ``{"settings": [safety settings that vary in the cell], "chosen": {setting: value} (empty unless chosen),
+    "worst": {value text: the largest ratio over the validation logs}, "per_log": {value text: {log: AUC(cell) /
+    AUC(baseline)}}, "others": {value text: {hyperparameter: value}} (the other swept values chosen at it),
+    "baseline": {hyperparameter: value} (the baseline's, on the validation logs), "validation_logs": [logs],
+    "status": "chosen" or why not}``; a value text is :func:`hp_text` of the value (``scratch_prior=0.99``).  A value
+    with no configuration complete on every validation log is no candidate (absent from ``worst``)."""
+    hps = list(hps)
+    settings = safety_settings(cell_rows, hps)
+    cell, base = _validation(cell_rows, hps), _validation(base_rows, hps)
+    logs = sorted(set(cell.real_log))
+    out = {"settings": settings, "chosen": {}, "worst": {}, "per_log": {}, "others": {}, "baseline": {},
+           "validation_logs": logs, "status": CHOSEN}
+
+    def why_not(status: str) -> dict:
+        return {**out, "status": status}
+
+    if not settings:
+        return why_not("no safety setting varies in this cell")
+    if cell.empty:
+        return why_not(NO_VALIDATION)
+    lacking = [lg for lg in logs if lg not in set(base.real_log)]
+    if lacking:
+        return why_not(f"no baseline ({BASELINE_ARM}) runs on the validation logs {', '.join(lacking)}")
+    b_choice, why, _ = _pick(base, logs, hps)
+    if b_choice is None:
+        return why_not(f"the baseline on the validation logs: {why[1]}")
+    b_auc = base[_is(base._hp, b_choice)].set_index("real_log").auc
+    bad = [lg for lg in logs if not b_auc[lg] > 0]
+    if bad:
+        return why_not(f"the baseline's AUC is not positive on the validation logs {', '.join(bad)}")
+    out["baseline"] = {h: v for h, v in zip(hps, b_choice) if v is not None}
+    at = [hps.index(h) for h in settings]
+    of_value = [tuple(k[i] for i in at) for k in cell._hp]
+    worst = {}
+    for v in sorted({v for v in of_value if None not in v}, key=_order):
+        choice, _, _ = _pick(cell[_is(of_value, v)], logs, hps)
+        if choice is None:
+            continue
+        auc = cell[_is(cell._hp, choice)].set_index("real_log").auc
+        text = hp_text(v, settings)
+        out["per_log"][text] = {lg: float(auc[lg] / b_auc[lg]) for lg in logs}
+        worst[v] = out["worst"][text] = max(out["per_log"][text].values())
+        out["others"][text] = {h: x for h, x in zip(hps, choice) if h not in settings and x is not None}
+    if not worst:
+        return why_not(f"no configuration complete on every validation log ({', '.join(logs)}) at any value of "
+                       f"{', '.join(settings)}")
+    best = min(sorted(worst, key=_order), key=lambda v: worst[v])
+    out["chosen"] = dict(zip(settings, best))
+    return out
+
+
+def safety_choices(pl: pd.DataFrame, hps: Sequence[str]) -> dict:
+    """Per cell (a tuple of the :data:`CELL` columns; the baseline left out) in which a safety setting varies: its
+    :func:`safety_choice` against the baseline cell (:func:`baseline_of`) of its setting."""
+    hps = list(hps)
+    out = {}
+    if not any(h in SAFETY_SETTINGS for h in hps) or not len(pl):
+        return out
+    for setting, gs in pl.groupby("setting", dropna=False):
+        base_key = baseline_of(gs).get(setting)
+        cells = [tuple(r) for r in gs[CELL].itertuples(index=False)]
+        base = gs[_is(cells, base_key)] if base_key is not None else gs.iloc[:0]
+        for cell, g in gs.groupby(CELL, dropna=False):
+            if tuple(cell) != base_key and safety_settings(g, hps):
+                out[tuple(cell)] = safety_choice(g, base, hps)
+    return out
+
+
+def safety_text(choice: dict) -> str:
+    """``scratch_prior=0.99 chosen by the worst case on the validation scenes A, B, C`` ("" unless chosen)."""
+    if choice.get("status") != CHOSEN:
+        return ""
+    value = hp_text(tuple(choice["chosen"].values()), list(choice["chosen"]))
+    return f"{value} chosen by the worst case on the validation scenes {', '.join(choice['validation_logs'])}"
+
+
+def _at_safety(g: pd.DataFrame, chosen: dict) -> pd.DataFrame:
+    """The rows of ``g`` (one cell's) whose safety settings have the chosen values."""
+    keep = np.array([all(same_value(r[h], v) for h, v in chosen.items()) for _, r in g.iterrows()], dtype=bool)
+    return g[keep] if len(g) else g
+
+
 def select(pl: pd.DataFrame, hps: Sequence[str], rule: str) -> pd.DataFrame:
     """Per cell and scored log (every real log of the cell's setting): the outcome of ``rule`` (see the module
     docstring, point 2): ``status`` (one of :data:`OUTCOMES`) and ``detail``, the chosen values, the scores there (NaN
     unless scored), ``n_seeds`` / ``n_failed`` / ``n_running`` of the chosen configuration on the log, ``run_ids``
     (the finished runs whose mean is the score), ``scored_ids`` (every counted run of the chosen configuration on the
-    log) and ``selection_ids`` (every run the rule looked at to choose).  Raises :class:`LeakageError` (the guard)."""
+    log) and ``selection_ids`` (every run the rule looked at to choose).  In a cell whose safety settings were chosen
+    on the validation logs (:func:`safety_choices`, point 3) the rule chooses only among the configurations at the
+    chosen values, and ``detail`` says so.  Raises :class:`LeakageError` (the guard)."""
     if rule not in RULES:
         raise ValueError(f"select: rule must be one of {RULES}, got '{rule}'")
     hps = list(hps)
-    pl = pl.assign(_hp=[_key(r, hps) for _, r in pl.iterrows()] if len(pl) else [])
+    pl = _keyed(pl, hps)
+    safety = safety_choices(pl, hps)
     out = []
     for setting, gs in pl.groupby("setting", dropna=False):
         scored_logs = sorted(set(gs[(gs.log_role == "real") & (gs.selection_for == "")].real_log))
         for cell, g in gs.groupby(CELL, dropna=False):
+            choice = safety.get(tuple(cell), {})
+            said = safety_text(choice)
+            if said:
+                g = _at_safety(g, choice["chosen"])
             for log in scored_logs:
-                out.append(_select_one(cell, g, log, hps, rule))
+                o = _select_one(cell, g, log, hps, rule)
+                if said and o["status"] != NOT_APPLICABLE:
+                    o["detail"] = "; ".join(x for x in (o["detail"], said) if x)
+                out.append(o)
     return pd.DataFrame(out, columns=CELL + ["real_log", "rule", "status", "detail"] + hps + list(SCORES) + _SEL_COLS)
 
 
