@@ -69,6 +69,20 @@ def test_where_each_collision_began_partitions_the_collisions_as_a_plain_loop_re
     assert "control/collisions_missed" not in episodes["none"][0]  # no threshold: "missed" is not defined
 
 
+def test_causes_of_a_recorded_sweep_read_from_its_records_equal_the_episodes_own(episodes):
+    """python -m transfer.control.causes: from the tracking store's episode.parquet artifacts, the same collisions and
+    causes as the episode wrote (collisions.csv); the episodes without a threshold reflex are not read."""
+    from transfer.control.causes import main, sweep_causes
+
+    uri = f"sqlite:///{episodes['tmp']}/mlflow.db"
+    rows, per_episode = sweep_causes("reflex-test", uri)
+    own = pd.read_csv(episodes["reflex"][1] / "collisions.csv")
+    assert list(per_episode["cell"]) == ["frozen (on the adviser)"]
+    assert list(rows["k"]) == list(own["k"]) and list(rows["cause"]) == list(own["cause"])
+    assert main(["reflex-test", "--tracking-uri", uri, "--out", str(episodes["tmp"] / "causes")]) == 0
+    assert (episodes["tmp"] / "causes" / "reflex-test" / "causes.csv").exists()
+
+
 def test_summary_has_the_control_metrics_and_every_firing_is_logged(episodes):
     metrics, out = episodes["reflex"]
     summary = json.loads((out / "summary.json").read_text())["metrics"]
