@@ -13,7 +13,7 @@ LOGS    ?=
 MAPPING ?= clemson_lightbump
 SEEDS ?= 0,1,2
 
-.PHONY: install run run-grid headline surrogate-logs create-transfer test lint-imports docs check-install test-slow bench soak ui mlflow-server real-logs real-data \
+.PHONY: install run run-grid validation-logs headline surrogate-logs create-transfer test lint-imports docs check-install test-slow bench soak ui mlflow-server real-logs real-data \
         sim-tuning-logs sensitivity clean
 MLFLOW_PORT ?= 5000
 # The real Roomba logs (python -m transfer.logs fetch); offline, MIRROR=DIR_OR_URL fetches from a copy instead.
@@ -70,13 +70,22 @@ headline:
 # (their combination rates, pools, extra hypotheses and prior weight on scratch, jointly with alpha), on the five
 # real logs; then the answer.  750 jobs: docs/transfer.md says how long.
 GRID_SWEEP ?= $(subst make-run,run-grid,$(SWEEP))
-GRID_RUN = $(PY) -m transfer.app -m experiment=lightbump_transfer real=clemson_lightbump \
-	    real.path=$$(ls $(DATA)/*.txt | paste -sd, -) transfer.sweep=$(GRID_SWEEP) progress=false plot.enabled=false \
-	    hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS)
-run-grid: real-data
+GRID_APP = $(PY) -m transfer.app -m experiment=lightbump_transfer transfer.sweep=$(GRID_SWEEP) progress=false \
+	    plot.enabled=false hydra/launcher=joblib hydra.launcher.n_jobs=$(JOBS)
+GRID_RUN = $(GRID_APP) real=clemson_lightbump real.path=$$(ls $(DATA)/*.txt | paste -sd, -)
+GRID_VAL = $(GRID_APP) real=shipped real.path=$(VALIDATION_LOGS) transfer.log_role=validation
+# The safety rule's validation scenes (set V: four simulated scenes no hypothesis of the bank covers, 46 s each;
+# docs/transfer.md, "Safety settings"): the safe arm's prior on scratch is chosen by its worst case there.
+VALIDATION := runs/sim/validation
+VALIDATION_LOGS = $$(ls $(VALIDATION)/*.parquet | paste -sd, -)
+validation-logs: | install
+	@test -n "$$(ls $(VALIDATION)/*.parquet 2>/dev/null)" || PYTHON=$(PY) bash benchmarks/results/lightbump_safety/record_validation.sh
+run-grid: real-data validation-logs
 	$(GRID_RUN) adviser=none,warm_start learner.alpha=$(RUN_ALPHAS)
 	$(GRID_RUN) grid=bank
 	$(GRID_RUN) grid=safe
+	$(GRID_VAL) adviser=none learner.alpha=$(RUN_ALPHAS)
+	$(GRID_VAL) grid=safe
 	$(PY) -m transfer.report $(GRID_SWEEP) --answer --kind real \
 	    --title "lightbump_transfer on the 5 real Roomba logs, bank and safe settings selected leave-one-log-out"
 
