@@ -6,6 +6,20 @@ import pytest
 from gvf.mixture import Hedge
 
 
+def plain_weights(L, prior, eta):
+    """(N, P) Hedge's weights from the cumulative losses L (N, P): w_ip = pi_i exp(-eta L_ip) / sum_k (...), one
+    member and pool at a time."""
+    N, P = L.shape
+    w = np.zeros((N, P))
+    for p in range(P):
+        z = [np.log(prior[i]) - eta * (L[i, p] - min(L[:, p])) for i in range(N)]
+        m = max(z)
+        e = [np.exp(zi - m) for zi in z]
+        for i in range(N):
+            w[i, p] = e[i] / sum(e)
+    return w
+
+
 def plain_hedge(Y, C, gamma, form, pools, eta, prior, horizon, half_life, scale, R=None):
     """Y (T, N, n) members' predictions, C (T, n) cumulants (row t: the transition t-1 -> t).  Per step: the weights
     from the losses of the targets completed so far; yhat; then the targets of steps s = t - h_j, with
@@ -21,13 +35,7 @@ def plain_hedge(Y, C, gamma, form, pools, eta, prior, horizon, half_life, scale,
     L = np.zeros((N, P))
     out = np.zeros((T, n))
     for t in range(T):
-        w = np.zeros((N, P))
-        for p in range(P):
-            z = [np.log(prior[i]) - eta * (L[i, p] - min(L[:, p])) for i in range(N)]
-            m = max(z)
-            e = [np.exp(zi - m) for zi in z]
-            for i in range(N):
-                w[i, p] = e[i] / sum(e)
+        w = plain_weights(L, prior, eta)
         for j in range(n):
             out[t, j] = sum(w[i, pools[j]] * Y[t, i, j] for i in range(N))
         if t == 0:
@@ -144,10 +152,7 @@ def plain_hedge_cv(Y, C, R, gamma, pools, eta, prior, h, scale, V_kind):
     L = np.zeros((N, P))
     out = np.zeros((T, n))
     for t in range(T):
-        w = np.zeros((N, P))
-        for p in range(P):
-            z = np.array([np.log(prior[i]) - eta * (L[i, p] - L[:, p].min()) for i in range(N)])
-            w[:, p] = np.exp(z - z.max()) / np.exp(z - z.max()).sum()
+        w = plain_weights(L, prior, eta)
         for j in range(n):
             out[t, j] = sum(w[i, pools[j]] * Y[t, i, j] for i in range(N))
         for j in range(n):

@@ -99,7 +99,7 @@ def collision_causes(bump: np.ndarray, by: np.ndarray, action: np.ndarray, value
         top = float(np.max(value[w])) if k > lo else float("nan")
         if k > lo and np.any(by[w] == reflex):
             cause = "in_response"
-        elif k > 0 and action[k - 1] == forward and by[k - 1] != reflex and top < threshold:
+        elif k > 0 and action[k - 1] == forward and top < threshold:  # (the reflex decided none of [lo, k))
             cause = "missed"
         else:
             cause = "other"

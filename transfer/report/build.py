@@ -142,7 +142,7 @@ def build_report(runs: pd.DataFrame, client=None, smooth_s: float = stats.SMOOTH
     df, superseded = latest_per_point(df, hps)
     pl = stats.per_log(df, hps)
     safety = stats.safety_choices(pl, hps)  # the safety settings' worst case on the validation scenes, per cell
-    sel = {rule: stats.select(pl, hps, rule) for rule in stats.RULES}
+    sel = {rule: stats.select(pl, hps, rule, safety) for rule in stats.RULES}
     rat = {rule: stats.ratios(sel[rule]) for rule in stats.RULES}
     unpaired_all = {rule: stats.ratios(sel[rule], keep_unpaired=True) for rule in stats.RULES}
     curves = Curves(client) if client is not None else None

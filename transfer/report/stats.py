@@ -476,19 +476,20 @@ def _at_safety(g: pd.DataFrame, chosen: dict) -> pd.DataFrame:
     return g[keep] if len(g) else g
 
 
-def select(pl: pd.DataFrame, hps: Sequence[str], rule: str) -> pd.DataFrame:
+def select(pl: pd.DataFrame, hps: Sequence[str], rule: str, safety: dict | None = None) -> pd.DataFrame:
     """Per cell and scored log (every real log of the cell's setting): the outcome of ``rule`` (see the module
     docstring, point 2): ``status`` (one of :data:`OUTCOMES`) and ``detail``, the chosen values, the scores there (NaN
     unless scored), ``n_seeds`` / ``n_failed`` / ``n_running`` of the chosen configuration on the log, ``run_ids``
     (the finished runs whose mean is the score), ``scored_ids`` (every counted run of the chosen configuration on the
     log) and ``selection_ids`` (every run the rule looked at to choose).  In a cell whose safety settings were chosen
     on the validation logs (:func:`safety_choices`, point 3) the rule chooses only among the configurations at the
-    chosen values, and ``detail`` says so.  Raises :class:`LeakageError` (the guard)."""
+    chosen values, and ``detail`` says so (``safety``: those choices when the caller has them already, else they are
+    computed here).  Raises :class:`LeakageError` (the guard)."""
     if rule not in RULES:
         raise ValueError(f"select: rule must be one of {RULES}, got '{rule}'")
     hps = list(hps)
     pl = _keyed(pl, hps)
-    safety = safety_choices(pl, hps)
+    safety = safety_choices(pl, hps) if safety is None else safety
     out = []
     for setting, gs in pl.groupby("setting", dropna=False):
         scored_logs = sorted(set(gs[(gs.log_role == "real") & (gs.selection_for == "")].real_log))
