@@ -160,6 +160,20 @@ def test_transfer_calibration_passes_the_search_settings_through(compose, tmp_pa
                              f"transfer.calibration.logs={pool}", "transfer.calibration.converge={tol:0.1,patience:0}"))
 
 
+def test_transfer_calibration_session_s_sets_the_prediction_objectives_session(compose):
+    """transfer.calibration.session_s is the prediction objective's session (null: transfer.sim_duration_s), and a
+    session of 0 s is refused before anything runs."""
+    logs = sorted(CLEMSON.glob("LightBump_*.txt"))[:2]
+    pool = "[" + ",".join(str(p) for p in logs) + "]"
+    base = ("experiment=lightbump_transfer", "adviser=frozen", "transfer.calibration.mode=loo",
+            f"transfer.calibration.logs={pool}", "transfer.calibration.objective=prediction", "transfer.sim_duration_s=77")
+    assert adviser_plan(compose(*base)).calibration.objective_node["session_s"] == 77.0
+    assert adviser_plan(compose(*base, "transfer.calibration.session_s=90")).calibration.objective_node[
+        "session_s"] == 90.0
+    with pytest.raises(ValueError, match="transfer.calibration.session_s"):
+        adviser_plan(compose(*base, "transfer.calibration.session_s=0"))
+
+
 def test_prior_arm_starts_as_the_adviser_and_learns_its_weight(compose, tmp_path):
     over = _small(tmp_path, "transfer.sim_duration_s=30", "transfer.real_max_s=30")
     cfg = compose("experiment=create_transfer", "adviser=prior", *over)

@@ -128,7 +128,8 @@ def adviser_plan(cfg, arm=None):
                                               "learner": OmegaConf.to_container(A.learner, resolve=True),
                                               "feature_defaults": OmegaConf.to_container(cfg.features, resolve=True),
                                               "eps_tail": float(cfg.evaluation.eps_tail),
-                                              "session_s": float(T.sim_duration_s)})
+                                              "session_s": float(T.sim_duration_s if C.session_s is None
+                                                                 else C.session_s)})
     if n and not A.uri:
         calibration.check()
     if calibration.mode != "none":  # what the calibration fits and scores with (conf/calibrate/), resolved here
@@ -138,6 +139,9 @@ def adviser_plan(cfg, arm=None):
         if calibration.popsize is not None and calibration.popsize < 2:
             raise ValueError(f"transfer.calibration.popsize: expected an integer >= 2 or null, got "
                              f"{calibration.popsize}")
+        if C.session_s is not None and not float(C.session_s) > 0:
+            raise ValueError(f"transfer.calibration.session_s: expected simulated seconds > 0 or null, got "
+                             f"{C.session_s}")
         if not calibration.sigma0 > 0:
             raise ValueError(f"transfer.calibration.sigma0: expected a step size > 0, got {calibration.sigma0}")
         defaults = calibration_defaults()

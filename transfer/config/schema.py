@@ -159,6 +159,9 @@ class CalibrationConfig:
     # what the calibration minimises (transfer.sim2real.calibration.objectives): statistics (signal statistics) | prediction (the
     # zero-shot NRMSE on the calibration logs of an adviser for this experiment's questions)
     objective: str = "statistics"
+    # objective=prediction: the simulated seconds its adviser learns from (null: transfer.sim_duration_s); 90 ranks
+    # robot candidates as 180 does with Spearman 0.79 at half the cost (docs/calibration.md: what the study measured)
+    session_s: Optional[float] = None
     logs: List[str] = field(default_factory=list)  # the pool of real logs (the experiment's `real` mapping reads them)
     budget: int = 60  # robot candidates per calibration (each simulates its scene profile: ~9-13 simulations)
     seed: int = 0  # CMA-ES seed; a calibration is cached by its logs' content, ranges, budget and seed
