@@ -249,6 +249,10 @@ def pipeline_calibrations(overrides: list[str], n_jobs: int = 2, out: Path | Non
             raise ValueError(f"transfer.calibrate.study calibrations: give the engine once, either "
                              f"transfer.calibration.engine or calibrate.engine (got both: {eng_args})")
         engine = Engine.from_node(cp.engine, "transfer.calibration.engine")
+    if plan.sim is None:
+        raise ValueError(f"transfer.calibrate.study calibrations: adviser={cfg.adviser.arm} trains no adviser in "
+                         "simulation, so it needs no calibration; give the arm whose advisers the calibrated robot "
+                         "trains (adviser=bank, adviser=frozen, ...)")
     if cp.mode != "loo":
         raise ValueError(f"transfer.calibrate.study calibrations: needs transfer.calibration.mode=loo (got "
                          f"{cp.mode!r})")

@@ -29,6 +29,6 @@ case "${1:-calibrate}" in
 calibrate)
     date
     $P -m transfer.calibrate.study calibrations --out $R/calibrations.json experiment=lightbump_transfer \
-        real=clemson_lightbump paths.root=$R $CAL
+        adviser=bank real=clemson_lightbump paths.root=$R $CAL
     date ;;
 esac
