@@ -12,9 +12,16 @@ check -- what the robot was told last.
 Thread-safe writes: one lock is held for each command, and for the whole stop sequence, so no other command can
 come between Drive Direct 0 0 and Stop; after :meth:`RobotLink.safe_stop` the link sends no drive command any more.
 One thread reads the port (the session's reader); any thread may write.
+
+A write fails when the port takes no byte for :data:`WRITE_TIMEOUT_S` (a port nobody reads).  On POSIX the link
+writes itself (select for room, then ``os.write``): pyserial's own ``write`` with a ``write_timeout`` also raises
+when the deadline has passed by the time a write that succeeded returns (pyserial issue #281), which a session
+whose thread waited for the GIL under load took for a dead port.
 """
 from __future__ import annotations
 
+import os
+import select
 import threading
 import time
 
@@ -22,7 +29,9 @@ import serial
 
 from irobot.oi import commands as oc
 
-__all__ = ["RobotLink", "LinkError"]
+__all__ = ["RobotLink", "LinkError", "WRITE_TIMEOUT_S"]
+
+WRITE_TIMEOUT_S = 1.0  # a port that takes no byte of a command for this long is gone (or nobody reads it)
 
 
 class LinkError(RuntimeError):
@@ -33,7 +42,7 @@ class RobotLink:
     def __init__(self, port: str, baud: int, robot: str = "create2", read_timeout_s: float = 0.05):
         self.port, self.baud, self.robot = port, int(baud), robot
         try:
-            self.serial = serial.Serial(port, self.baud, timeout=read_timeout_s, write_timeout=1.0)
+            self.serial = serial.Serial(port, self.baud, timeout=read_timeout_s, write_timeout=WRITE_TIMEOUT_S)
         except (serial.SerialException, OSError, ValueError) as e:
             hint = ""
             if "Permission denied" in str(e):
@@ -52,13 +61,32 @@ class RobotLink:
         """Write a command and wait until the port has sent it; returns when it was written (``time.monotonic()``)."""
         with self._lock:
             try:
-                self.serial.write(command)
+                self._write(bytes(command))
                 written = time.monotonic()
                 self.sent.append((written, bytes(command)))
                 self.serial.flush()
             except (serial.SerialException, OSError) as e:
                 raise LinkError(f"port {self.port}: write failed ({e}); is the robot still connected?") from None
             return written
+
+    def _write(self, data: bytes) -> None:
+        """All of ``data`` to the port; :class:`LinkError` if the port takes no byte for :data:`WRITE_TIMEOUT_S`
+        (the time is counted while waiting for room only, never after a write that succeeded)."""
+        fd = getattr(self.serial, "fd", None)
+        if os.name != "posix" or not isinstance(fd, int):  # another platform or port type: pyserial's own write
+            self.serial.write(data)
+            return
+        view = memoryview(data)
+        while view:
+            _, ready, _ = select.select([], [fd], [], WRITE_TIMEOUT_S)
+            if not ready:
+                raise LinkError(f"port {self.port}: write timed out: the port took no byte of a "
+                                f"{len(data)}-byte command for {WRITE_TIMEOUT_S:g} s (is the robot reading?)")
+            try:
+                n = os.write(fd, view)
+            except BlockingIOError:  # room went before the write: wait again
+                continue
+            view = view[n:]
 
     def start_stream(self, packet_ids: list[int], settle_s: float = 0.1) -> None:
         """Start (Passive), Safe (driving allowed, the robot's own protection on), then Stream the packets.
