@@ -6,12 +6,16 @@
   sources differ from the commit's;
 * :func:`content_hash` -- the sha256 of a file's bytes, or of a folder's files (relative names and bytes), so a log
   rewritten in place under the same name is a different input;
-* :func:`machine_kind` -- ``2-core x86_64, no GPU``: the machine kind a figure keeps.
+* :func:`machine_kind` -- ``2-core x86_64, no GPU``: the machine kind a figure keeps;
+* :func:`source_fingerprint` -- a hash of what some source folders do, not of how they are written down: each
+  ``.py`` file's syntax tree without its docstrings (comments are not in the tree), so a cached result made by that
+  code stays valid across commits that only touch other folders, comments or docstrings.
 
 Hashes are cached per (path, size, mtime) within a process: a sweep hashes each log once.
 """
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
 import os
@@ -20,7 +24,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-__all__ = ["git_commit", "code_version", "content_hash", "machine_kind", "SOURCE_DIRS"]
+__all__ = ["git_commit", "code_version", "content_hash", "machine_kind", "source_fingerprint", "SOURCE_DIRS"]
 
 ROOT = Path(__file__).resolve().parents[1]
 SOURCE_DIRS = ("irobot", "sim", "gvf", "transfer")
@@ -83,3 +87,35 @@ def machine_kind() -> str:
     """``2-core x86_64, no GPU``: the cores, the architecture, whether an NVIDIA GPU is visible."""
     gpu = Path("/dev/nvidia0").exists() or shutil.which("nvidia-smi") is not None
     return f"{os.cpu_count()}-core {platform.machine()}, {'a GPU' if gpu else 'no GPU'}"
+
+
+def _without_docstrings(tree: ast.AST) -> ast.AST:
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value,
+                                                                                                    str):
+                node.body = node.body[1:] or [ast.Pass()]
+    return tree
+
+
+def source_fingerprint(dirs, root: Path | str = ROOT, exclude=()) -> str:
+    """sha256 (16 hex) over the files of ``dirs`` (relative to ``root``) that make a result: each ``.py`` as its
+    syntax tree without docstrings (``ast.dump``: comments, blank lines and docstrings do not count), each ``.urdf``
+    as its bytes, with its relative name; ``exclude``: relative paths left out (code that only records provenance)."""
+    root = Path(root)
+    skip = {Path(x).as_posix() for x in exclude}
+    h = hashlib.sha256()
+    for d in dirs:
+        if not (root / d).is_dir():
+            raise FileNotFoundError(f"source_fingerprint: no folder {root / d}")
+        for p in sorted((root / d).rglob("*")):
+            rel = p.relative_to(root).as_posix()
+            if not p.is_file() or "__pycache__" in p.parts or rel in skip or p.suffix not in (".py", ".urdf"):
+                continue
+            if p.suffix == ".py":
+                body = ast.dump(_without_docstrings(ast.parse(p.read_text(), filename=rel))).encode()
+            else:
+                body = p.read_bytes()
+            h.update(rel.encode() + b"\0" + body + b"\0")
+    return h.hexdigest()[:16]

@@ -8,6 +8,7 @@ calibration never saw (leave-one-log-out)?
     python -m transfer.calibrate.study calibrations --out runs/calibrate/pipeline.json experiment=lightbump_transfer \\
         transfer.calibration.mode=loo transfer.calibration.nested=true transfer.calibration.logs=[A.txt,...] \\
         transfer.calibration.objective=prediction transfer.calibration.budget=650 engine=submitit
+    python -m transfer.calibrate.study ship --out runs/calibrate/pipeline.json --dest conf/calibrations
 
 * ``proxy``: ``--candidates`` random robot candidates, drawn as the search's first generation draws them (the unit
   box's nominal point plus ``sigma0`` times a standard normal, clipped), each scored on every log with its scene
@@ -22,6 +23,10 @@ calibration never saw (leave-one-log-out)?
 
 * ``calibrations``: every calibration a leave-one-log-out (nested) transfer sweep needs, computed ahead on the
   engine and cached under the keys the pipeline asks for (:func:`pipeline_calibrations`).
+* ``ship``: copy the finished calibrations of a ``calibrations`` run (``--out``, its progress file) into ``--dest``
+  (``conf/calibrations/``: committed, the pipeline takes them instead of searching while the calibration code is
+  the same; :func:`transfer.sim2real.calibration.cache.ship`); ``--code-root``: the checkout the run used, for
+  calibrations cached before they recorded their code's fingerprint.
 
 All write their numbers to ``--out`` (JSON, updated as they go: a run that is stopped resumes where it was) and
 print a table.  The simulator seed is the calibration's (common random numbers).
@@ -45,7 +50,7 @@ from transfer.calibrate.app import experiment_inputs, objective_of, rewrite_list
 from transfer.config import adviser_plan, objective_node
 from transfer.sim2real import calibrate_sim, run_variants
 from transfer.sim2real.calibration import objectives
-from transfer.sim2real.calibration.cache import calibrated, read_logs
+from transfer.sim2real.calibration.cache import calibrated, read_logs, ship
 from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.calibration.params import apply_params, nominal_value, parse_params, split_params
 from transfer.sim2real.calibration.scene import SceneSearch
@@ -272,7 +277,7 @@ def pipeline_calibrations(overrides: list[str], n_jobs: int = 2, out: Path | Non
                                        cache_dir=Path(cp.cache_dir), n_jobs=n_jobs, max_s=cp.max_s,
                                        objective=cp.objective_node, params=cp.params, scene_search=cp.scene_search,
                                        popsize=cp.popsize, sigma0=float(cp.sigma0), converge=cp.converge,
-                                       engine=engine, progress=True)
+                                       engine=engine, progress=True, shipped_dir=cp.shipped_dir)
         _, record = calibrate_sim(plan.sim, cp, excl)  # what the pipeline asks for: the same key, found cached
         if record.key != key:
             raise RuntimeError(f"transfer.calibrate.study calibrations: the pipeline's key {record.key} differs from "
@@ -313,7 +318,7 @@ def _print_loo(d: dict) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m transfer.calibrate.study", description=__doc__.split("\n\n")[0])
-    ap.add_argument("what", choices=["proxy", "loo", "calibrations"])
+    ap.add_argument("what", choices=["proxy", "loo", "calibrations", "ship"])
     ap.add_argument("--logs", default=None, help="comma-separated real logs (proxy, loo; calibrations: "
                     "transfer.calibration.logs=[...] among the overrides)")
     ap.add_argument("--out", required=True, type=Path)
@@ -328,11 +333,24 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--n-jobs", type=int, default=2)
     ap.add_argument("--cache-dir", type=Path, default=Path("runs/cache/calibrations"))
+    ap.add_argument("--dest", type=Path, default=Path("conf/calibrations"), help="ship: the shipped calibrations' "
+                    "folder")
+    ap.add_argument("--code-root", type=Path, default=None, help="ship: the checkout that ran the calibrations "
+                    "(for ones cached before they recorded their code's fingerprint)")
     ap.add_argument("overrides", nargs="*", help="python -m transfer.calibrate overrides (objective=prediction, "
                     "calibrate.scene_search.grid=3, engine=submitit, ...); calibrations: python -m transfer.app "
                     "overrides (transfer.calibration.*) and the engine's")
     a = ap.parse_intermixed_args(argv)
     t0 = time.perf_counter()
+    if a.what == "ship":
+        done = json.loads(a.out.read_text()) if a.out.is_file() else None
+        if not done or not done.get("calibrations"):
+            ap.error(f"ship: {a.out} lists no finished calibration (the --out of a `calibrations` run)")
+        cache_dir = Path(done["settings"]["cache_dir"])
+        for name, c in done["calibrations"].items():
+            out = ship(cache_dir, c["key"], a.dest, a.code_root)
+            print(f"left out {name:58s} key {c['key']}  {c['initial']:.4f} -> {c['final']:.4f}  -> {out}")
+        return
     if a.what == "calibrations":
         pipeline_calibrations(a.overrides, a.n_jobs, a.out)
         print(f"({time.perf_counter() - t0:.0f} s)")

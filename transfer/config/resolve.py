@@ -120,6 +120,7 @@ def adviser_plan(cfg, arm=None):
                                   cache_dir=Path(cfg.paths.cache) / "calibrations", nested=bool(C.nested),
                                   popsize=None if C.popsize is None else int(C.popsize), sigma0=float(C.sigma0),
                                   converge=_node(C.converge), engine=_node(C.engine),
+                                  shipped_dir=conf_dir() / "calibrations" if C.shipped else None,
                                   objective=str(C.objective),
                                   # what the prediction objective's adviser learns: this experiment's questions,
                                   # features and the advisers' learner, scored with the evaluation's mask

@@ -178,6 +178,9 @@ class CalibrationConfig:
     sigma0: float = 0.25
     converge: Optional[Any] = None
     engine: Optional[Any] = None
+    # take a calibration committed in conf/calibrations/ (calib-<key>.json: the same logs' content, ranges, objective
+    # and search, made by the same calibration code) instead of searching again; false: always search
+    shipped: bool = True
 
 
 @dataclass

@@ -38,6 +38,7 @@ class CalibrationPlan:
     sigma0: float = 0.25  # CMA-ES initial step size in the unit box
     converge: Optional[dict] = None  # the convergence test {tol, patience}; None: the budget decides
     engine: Optional[dict] = None  # a calibrate.engine node (None: local, n_jobs workers)
+    shipped_dir: Optional[Path] = None  # committed calibrations taken on a cache miss (conf/calibrations/; None: none)
     objective: str = "statistics"
     prediction: Optional[dict] = None
     # resolved from conf/calibrate/ by transfer.config.adviser_plan when mode != none: the parameter ranges

@@ -12,8 +12,15 @@
 # resumes a stopped run (the calibration key holds the logs' content, the ranges, the objective and the search, not
 # the code, so it resumes across commits).
 #
+# Then (declared 2026-12-25 07:48, before any bank ran on a calibrated robot): the bank arm at make run's settings
+# (adviser=bank defaults) and learning from scratch, alpha 0.3 fixed (selected leave-one-log-out for both in every
+# fold of the grid-selected headline), on the five logs: on the nominal robot (the control) and on each held-out
+# log's calibrated robot (transfer.calibration.mode=loo with the search above: its cached calibrations).  Compared
+# per held-out log by compare.py: zero-shot NRMSE of the bank's advice (the goal: better on >= 4 of 5) and AUC
+# ratio against from scratch.
+#
 #   WORKTREE=/work/c25 PYTHON=/work/main/.venv/bin/python ROOT=/work/main/runs/c25 \
-#       bash benchmarks/results/calibration_loo/run.sh calibrate
+#       bash benchmarks/results/calibration_loo/run.sh calibrate        # then: nominal, calibrated
 set -e
 cd "${WORKTREE:-.}"
 P=${PYTHON:-.venv/bin/python}
@@ -30,5 +37,15 @@ calibrate)
     date
     $P -m transfer.calibrate.study calibrations --out $R/calibrations.json experiment=lightbump_transfer \
         adviser=bank real=clemson_lightbump paths.root=$R $CAL
+    date ;;
+nominal|calibrated)
+    date
+    A="experiment=lightbump_transfer real=clemson_lightbump real.path=$(ls $D/*.txt | paste -sd, -) paths.root=$R
+       learner.alpha=0.3 progress=false plot.enabled=false hydra/launcher=joblib hydra.launcher.n_jobs=2"
+    if [ "$1" = nominal ]; then
+        $P -m transfer.app -m $A adviser=none,bank transfer.sweep=c25-nominal
+    else
+        $P -m transfer.app -m $A adviser=bank transfer.sweep=c25-calibrated $CAL
+    fi
     date ;;
 esac

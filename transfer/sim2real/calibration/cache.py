@@ -7,18 +7,29 @@ domain for scoring log k is calibrated on the other logs, and log k is never ope
 place the calibration reads real logs.  Nothing here reads ``conf/``: the parameter ranges, the scene search and
 the objective's settings come from the caller (``transfer.config.calibration_defaults`` / ``objective_node`` resolve
 them from ``conf/calibrate/``).
+
+**Shipped calibrations.**  A calibration that took hours (the converged leave-one-log-out folds) is committed as its
+``calib-<key>.json`` in a shipped folder (``conf/calibrations/``, ``transfer.calibration.shipped``).  On a cache miss,
+:func:`calibrated` takes the shipped file of the same key -- the same logs' content, ranges, objective and search --
+when it was made by the same calibration code (:func:`calibration_code`: the fingerprint of ``sim/``, ``gvf/``,
+``irobot/`` and ``transfer/sim2real/`` recorded in the file, :func:`irobot.provenance.source_fingerprint`), copies
+it into the cache and searches nothing; made by other code, it is set aside with a warning and the search runs.
+:func:`ship` writes one there.
 """
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import logging
 import os
+import shutil
 from pathlib import Path
 from typing import Sequence
 
 import irobot.logs as tlogs
+from irobot.provenance import code_version, source_fingerprint
 from irobot.provenance import content_hash as file_sha256  # the sha256 of a file
 from transfer.infra.locks import locked
 from transfer.sim2real.calibration import objectives
@@ -33,11 +44,69 @@ from transfer.sim2real.calibration.tracking import log_to_tracker
 log = logging.getLogger(__name__)
 
 __all__ = ["CAL_VERSION", "read_logs", "file_sha256", "calibration_key", "calibrated", "calibrated_loo",
-           "checkpoint_path"]
+           "checkpoint_path", "calibration_code", "CALIBRATION_CODE", "ship"]
 
 # bump when the objective or the search changes meaning (invalidates cached calibrations).  2: the robot is fitted
 # jointly and each log's scene profiled out per candidate; the budget counts robot candidates; the prediction objective
 CAL_VERSION = 2
+
+#: the folders whose code makes a calibration's result (the simulator, the learners the prediction objective trains,
+#: the robot's models, the search and objectives); irobot/provenance.py only records where results came from
+CALIBRATION_CODE = ("sim", "gvf", "irobot", "transfer/sim2real")
+_PROVENANCE_ONLY = ("irobot/provenance.py",)
+
+
+@functools.lru_cache(maxsize=4)
+def calibration_code(root: str | None = None) -> str:
+    """The fingerprint of the calibration code (:data:`CALIBRATION_CODE`) under ``root`` (default: this checkout)."""
+    kw = {} if root is None else {"root": root}
+    return source_fingerprint(CALIBRATION_CODE, exclude=_PROVENANCE_ONLY, **kw)
+
+
+def _shipped(shipped_dir: Path | None, key: str, path: Path) -> dict | None:
+    """The shipped calibration ``key`` copied into the cache at ``path`` (and its document), if one was made by this
+    calibration code; None otherwise (none shipped, or made by other code: a warning says so)."""
+    if shipped_dir is None:
+        return None
+    src = Path(shipped_dir) / f"calib-{key}.json"
+    if not src.is_file():
+        return None
+    doc = json.loads(src.read_text())
+    made_by, now = (doc.get("code") or {}).get("fingerprint"), calibration_code()
+    if made_by != now:
+        log.warning("shipped calibration %s was made by calibration code %s, this is %s (%s changed): searching "
+                    "again", src, made_by, now, ", ".join(CALIBRATION_CODE))
+        return None
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, path)
+    log.info("calibration %s: the shipped one (%s, made by code %s)", key, src, made_by)
+    return doc
+
+
+def ship(cache_dir: Path | str, key: str, shipped_dir: Path | str, code_root: Path | str | None = None) -> Path:
+    """Copy the cached calibration ``key`` into ``shipped_dir`` (``conf/calibrations/``) with the fingerprint of the
+    code that made it: the one it recorded, or -- for a file cached before fingerprints were recorded -- that of the
+    checkout at ``code_root`` (the worktree it ran from), which must then be given.  A recorded fingerprint that
+    differs from ``code_root``'s is refused."""
+    src = Path(cache_dir) / f"calib-{key}.json"
+    if not src.is_file():
+        raise FileNotFoundError(f"ship: no cached calibration {src}")
+    doc = json.loads(src.read_text())
+    code = dict(doc.get("code") or {})
+    if code_root is not None:
+        fp = calibration_code(str(code_root))
+        if code.get("fingerprint") not in (None, fp):
+            raise ValueError(f"ship: {src} records calibration code {code['fingerprint']}, {code_root} is {fp}")
+        code["fingerprint"] = fp
+    if not code.get("fingerprint"):
+        raise ValueError(f"ship: {src} records no code fingerprint (cached before they were); give code_root, the "
+                         "checkout that made it")
+    doc["code"] = code
+    out = Path(shipped_dir) / src.name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+    return out
 
 
 def read_logs(paths: Sequence[Path | str], mapping: dict | None = None, fmt: str | None = None,
@@ -77,7 +146,7 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
                popsize: int | None = None, sigma0: float = 0.25, progress: bool = False, tracker=None,
                run_name: str | None = None, tags: dict | None = None,
                scene_search: SceneSearch | dict | None = None, engine=None,
-               converge: dict | None = None) -> tuple[dict, str, bool]:
+               converge: dict | None = None, shipped_dir: Path | str | None = None) -> tuple[dict, str, bool]:
     """The ``sim`` node with the robot calibrated on exactly ``real_paths`` (nothing else is read):
     ``(node, key, cached)``.
 
@@ -97,7 +166,8 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
     :class:`transfer.sim2real.calibration.engine.Engine`; default local, ``n_jobs`` workers): where the candidates
     are evaluated; it does not change the result, so it is not in the key.  While it runs, the search checkpoints
     each generation to ``<cache_dir>/calib-<key>.ckpt.pkl`` (:func:`checkpoint_path`); a calibration killed before
-    it finished resumes from there when asked for again, and the checkpoint is removed once the result is cached."""
+    it finished resumes from there when asked for again, and the checkpoint is removed once the result is cached.
+    ``shipped_dir``: where committed calibrations are looked up on a cache miss (module docstring)."""
 
     if params is None or scene_search is None:
         raise ValueError("calibrated: give the parameter ranges (params) and the scene search (scene_search): "
@@ -115,7 +185,7 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
     path = Path(cache_dir) / f"calib-{key}.json"
     robot, scene = split_params(prm)
     with locked(path):
-        if path.exists():
+        if path.exists() or _shipped(shipped_dir, key, path) is not None:
             doc = json.loads(path.read_text())
             return robot_node(sim_node, robot, [doc["fitted"][p.path] for p in robot], scene,
                               doc["scene_fit"]), key, True
@@ -134,7 +204,9 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         tmp.write_text(json.dumps(_plain({"key": key, "fitted": result.best,
                                           "scene_fit": result.node["domain"].get("scene_fit", {}) if scene else {},
-                                          "node": result.node, "result": result.summary()}), default=str))
+                                          "node": result.node, "result": result.summary(),
+                                          "code": {"version": code_version(), "fingerprint": calibration_code()}}),
+                                   default=str))
         os.replace(tmp, path)
         ckpt.unlink(missing_ok=True)  # the cached result supersedes it
         log.info("calibrated on %s (%s): %.4f -> %.4f in %d simulations -> %s", [n for n, _ in result.logs], obj.name,

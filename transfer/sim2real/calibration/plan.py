@@ -90,7 +90,7 @@ def calibrate_sim(node: dict, plan: CalibrationPlan, exclude: Sequence[Path] = (
                                       cache_dir=Path(plan.cache_dir), n_jobs=int(plan.n_jobs), max_s=plan.max_s,
                                       tracker=tracker, tags=tags, objective=plan.objective_node, params=plan.params,
                                       scene_search=plan.scene_search, popsize=plan.popsize, sigma0=float(plan.sigma0),
-                                      converge=plan.converge,
+                                      converge=plan.converge, shipped_dir=plan.shipped_dir,
                                       engine=Engine.from_node(plan.engine, "transfer.calibration.engine"))
     out["domain"]["name"] = f"{node['domain'].get('name', '')}-{plan.label()}"
     log.info("sim calibrated (%s on %s, objective %s, key %s, %s)", plan.mode, [p.name for p in rest], plan.objective,

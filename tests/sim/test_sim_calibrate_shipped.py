@@ -1,0 +1,75 @@
+"""Shipped calibrations (issue 25, Deliver 2): a committed ``calib-<key>.json`` is taken on a cache miss when the
+calibration code that made it is this code, and the search runs again when the code differs; the code's fingerprint
+ignores comments and docstrings and sees any other change."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from test_sim_calibrate import FAST, TRUTH, _base_node, _params, _synthetic_log
+
+from irobot.provenance import source_fingerprint
+from transfer.sim2real import calibration as cal
+from transfer.sim2real.calibration import cache
+
+
+def _tree(root: Path, body: str) -> Path:
+    (root / "pkg").mkdir(parents=True, exist_ok=True)
+    (root / "pkg" / "m.py").write_text(body)
+    return root
+
+
+def test_the_fingerprint_ignores_comments_and_docstrings_and_sees_code(tmp_path):
+    a = source_fingerprint(["pkg"], _tree(tmp_path / "a", 'def f(x):\n    return x + 1\n'))
+    b = source_fingerprint(["pkg"], _tree(tmp_path / "b", '"""A module."""\n# a comment\n\ndef f(x):\n'
+                                                          '    """Adds one."""\n    return x + 1  # here\n'))
+    c = source_fingerprint(["pkg"], _tree(tmp_path / "c", 'def f(x):\n    return x + 2\n'))
+    d = source_fingerprint(["pkg"], _tree(tmp_path / "d", 'def f(x):\n    return x + 1\n'), exclude=["pkg/m.py"])
+    assert a == b and a != c and a != d
+    with pytest.raises(FileNotFoundError, match="no folder"):
+        source_fingerprint(["nope"], tmp_path / "a")
+
+
+def test_a_shipped_calibration_is_taken_when_its_code_is_this_code_and_searched_again_otherwise(tmp_path,
+                                                                                               monkeypatch):
+    paths = [_synthetic_log(tmp_path / f"log{k}.csv", 6.0, dict(TRUTH, **{"arena.walls.0.distance": d}))
+             for k, d in enumerate([0.22, 0.28])]
+    kw = dict(mapping=None, budget=3, seed=0, params=_params(["arena.walls.0.distance",
+                                                              "domain.wheels.speed_gain_left"]),
+              n_jobs=1, popsize=2, scene_search=FAST)
+    node, key, cached = cal.calibrated(_base_node(), paths, cache_dir=tmp_path / "made", **kw)
+    made = json.loads((tmp_path / "made" / f"calib-{key}.json").read_text())
+    assert not cached and made["code"]["fingerprint"] == cache.calibration_code()  # recorded when computed
+    shipped = cache.ship(tmp_path / "made", key, tmp_path / "shipped")
+    assert shipped == tmp_path / "shipped" / f"calib-{key}.json"
+
+    searches = []
+    real_calibrate = cache.calibrate
+    monkeypatch.setattr(cache, "calibrate", lambda *a, **k: searches.append(1) or real_calibrate(*a, **k))
+    # a fresh cache, the shipped folder: taken as it is, no search, and now cached
+    node2, key2, cached2 = cal.calibrated(_base_node(), paths, cache_dir=tmp_path / "fresh",
+                                          shipped_dir=tmp_path / "shipped", **kw)
+    assert (node2, key2, cached2, searches) == (node, key, True, [])
+    assert (tmp_path / "fresh" / f"calib-{key}.json").is_file()
+    # made by other calibration code: set aside, the search runs (and gives the same result: same seed)
+    doc = json.loads(shipped.read_text())
+    doc["code"]["fingerprint"] = "0" * 16
+    shipped.write_text(json.dumps(doc))
+    node3, _, cached3 = cal.calibrated(_base_node(), paths, cache_dir=tmp_path / "fresh2",
+                                       shipped_dir=tmp_path / "shipped", **kw)
+    assert (cached3, len(searches)) == (False, 1) and node3 == node
+    # another search (another seed): another key, the shipped file is not it
+    _, key4, cached4 = cal.calibrated(_base_node(), paths, cache_dir=tmp_path / "fresh3",
+                                      shipped_dir=tmp_path / "shipped", **{**kw, "seed": 1})
+    assert key4 != key and not cached4 and len(searches) == 2
+
+
+def test_ship_needs_the_code_that_made_an_old_calibration(tmp_path):
+    (tmp_path / "calib-k.json").write_text(json.dumps({"key": "k", "fitted": {}}))
+    with pytest.raises(ValueError, match="records no code fingerprint"):
+        cache.ship(tmp_path, "k", tmp_path / "out")
+    out = cache.ship(tmp_path, "k", tmp_path / "out", code_root=Path(cache.__file__).resolve().parents[3])
+    assert json.loads(out.read_text())["code"]["fingerprint"] == cache.calibration_code()
+    with pytest.raises(FileNotFoundError, match="no cached calibration"):
+        cache.ship(tmp_path, "missing", tmp_path / "out")
