@@ -1,6 +1,7 @@
 """Shipped calibrations (issue 25, Deliver 2): a committed ``calib-<key>.json`` is taken on a cache miss when the
-calibration code that made it is this code, and the search runs again when the code differs; the code's fingerprint
-ignores comments and docstrings and sees any other change."""
+calibration code that made it is this code, or when its robot, scored again with this code, gives the scores it
+records; otherwise the search runs again.  The code's fingerprint ignores comments and docstrings and sees any other
+change."""
 from __future__ import annotations
 
 import json
@@ -52,13 +53,22 @@ def test_a_shipped_calibration_is_taken_when_its_code_is_this_code_and_searched_
                                           shipped_dir=tmp_path / "shipped", **kw)
     assert (node2, key2, cached2, searches) == (node, key, True, [])
     assert (tmp_path / "fresh" / f"calib-{key}.json").is_file()
-    # made by other calibration code: set aside, the search runs (and gives the same result: same seed)
+    # made by other calibration code that still gives its scores: scored again (no search), taken, and said so
     doc = json.loads(shipped.read_text())
     doc["code"]["fingerprint"] = "0" * 16
     shipped.write_text(json.dumps(doc))
     node3, _, cached3 = cal.calibrated(_base_node(), paths, cache_dir=tmp_path / "fresh2",
                                        shipped_dir=tmp_path / "shipped", **kw)
-    assert (cached3, len(searches)) == (False, 1) and node3 == node
+    assert (cached3, searches, node3) == (True, [], node)
+    taken = json.loads((tmp_path / "fresh2" / f"calib-{key}.json").read_text())
+    assert taken["code"]["reproduced_by"]["fingerprint"] == cache.calibration_code()
+    # ... and whose scores this code does not give (a log's recorded score off by 1 %): the search runs again, and
+    # gives the calibration this code makes (the same seed: the first one)
+    doc["result"]["per_log_final"] = {k: v * 1.01 for k, v in doc["result"]["per_log_final"].items()}
+    shipped.write_text(json.dumps(doc))
+    node5, _, cached5 = cal.calibrated(_base_node(), paths, cache_dir=tmp_path / "fresh4",
+                                       shipped_dir=tmp_path / "shipped", **kw)
+    assert (cached5, len(searches)) == (False, 1) and node5 == node
     # another search (another seed): another key, the shipped file is not it
     _, key4, cached4 = cal.calibrated(_base_node(), paths, cache_dir=tmp_path / "fresh3",
                                       shipped_dir=tmp_path / "shipped", **{**kw, "seed": 1})

@@ -13,8 +13,10 @@ them from ``conf/calibrate/``).
 :func:`calibrated` takes the shipped file of the same key -- the same logs' content, ranges, objective and search --
 when it was made by the same calibration code (:func:`calibration_code`: the fingerprint of ``sim/``, ``gvf/``,
 ``irobot/`` and ``transfer/sim2real/`` recorded in the file, :func:`irobot.provenance.source_fingerprint`), copies
-it into the cache and searches nothing; made by other code, it is set aside with a warning and the search runs.
-:func:`ship` writes one there.
+it into the cache and searches nothing.  Made by other code, the calibrated robot is scored again on the logs with
+this code (one candidate: seconds, against the search's hour); it is taken if every log's score is the one the file
+records (to 1e-6, relative: the search is deterministic, so code that changed nothing that matters reproduces it),
+and set aside with a warning, the search running again, if not.  :func:`ship` writes one there.
 """
 from __future__ import annotations
 
@@ -24,7 +26,6 @@ import hashlib
 import json
 import logging
 import os
-import shutil
 from pathlib import Path
 from typing import Sequence
 
@@ -38,7 +39,7 @@ from transfer.sim2real.calibration.objectives import CalibrationObjective
 from transfer.sim2real.calibration.params import Param, parse_params, split_params
 from transfer.sim2real.calibration.plot import overlay_plot
 from transfer.sim2real.calibration.scene import SceneSearch
-from transfer.sim2real.calibration.search import calibrate, robot_node
+from transfer.sim2real.calibration.search import calibrate, evaluate_on, robot_node
 from transfer.sim2real.calibration.tracking import log_to_tracker
 
 log = logging.getLogger(__name__)
@@ -63,9 +64,10 @@ def calibration_code(root: str | None = None) -> str:
     return source_fingerprint(CALIBRATION_CODE, exclude=_PROVENANCE_ONLY, **kw)
 
 
-def _shipped(shipped_dir: Path | None, key: str, path: Path) -> dict | None:
+def _shipped(shipped_dir: Path | None, key: str, path: Path, reproduce) -> dict | None:
     """The shipped calibration ``key`` copied into the cache at ``path`` (and its document), if one was made by this
-    calibration code; None otherwise (none shipped, or made by other code: a warning says so)."""
+    calibration code or ``reproduce(doc)`` (its per-log scores again, with this code) gives what it records; None
+    otherwise (none shipped, or it does not reproduce: a warning says so)."""
     if shipped_dir is None:
         return None
     src = Path(shipped_dir) / f"calib-{key}.json"
@@ -74,13 +76,21 @@ def _shipped(shipped_dir: Path | None, key: str, path: Path) -> dict | None:
     doc = json.loads(src.read_text())
     made_by, now = (doc.get("code") or {}).get("fingerprint"), calibration_code()
     if made_by != now:
-        log.warning("shipped calibration %s was made by calibration code %s, this is %s (%s changed): searching "
-                    "again", src, made_by, now, ", ".join(CALIBRATION_CODE))
-        return None
+        want = doc["result"]["per_log_final"]
+        got = reproduce(doc)
+        bad = {n: (want[n], got.get(n)) for n in want
+               if got.get(n) is None or not abs(got[n] - want[n]) <= 1e-6 * max(1.0, abs(want[n]))}
+        if bad:
+            log.warning("shipped calibration %s was made by calibration code %s, this is %s, and does not reproduce "
+                        "with it (log: recorded, now: %s): searching again", src, made_by, now, bad)
+            return None
+        doc.setdefault("code", {})["reproduced_by"] = {"fingerprint": now, "version": code_version()}
+        log.info("shipped calibration %s was made by calibration code %s; with this code (%s) it reproduces: taken",
+                 src, made_by, now)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    shutil.copyfile(src, tmp)
+    tmp.write_text(json.dumps(doc, default=str))
     os.replace(tmp, path)
-    log.info("calibration %s: the shipped one (%s, made by code %s)", key, src, made_by)
+    log.info("calibration %s: the shipped one (%s)", key, src)
     return doc
 
 
@@ -185,7 +195,14 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
     path = Path(cache_dir) / f"calib-{key}.json"
     robot, scene = split_params(prm)
     with locked(path):
-        if path.exists() or _shipped(shipped_dir, key, path) is not None:
+        def reproduce(doc: dict) -> dict:  # the shipped robot's score on each log, with this code
+            fitted = robot_node(sim_node, robot, [doc["fitted"][p.path] for p in robot], scene, doc["scene_fit"])
+            st = doc["result"]["settings"]
+            res = evaluate_on(fitted, read_logs(paths, mapping=mapping, max_s=max_s), obj, sim_seed=st["sim_seed"],
+                              max_lag=st.get("max_lag_steps"), scene_params=scene, scene_search=search)
+            return {n: float(r["total"]) for n, r in res.items()}
+
+        if path.exists() or _shipped(shipped_dir, key, path, reproduce) is not None:
             doc = json.loads(path.read_text())
             return robot_node(sim_node, robot, [doc["fitted"][p.path] for p in robot], scene,
                               doc["scene_fit"]), key, True
