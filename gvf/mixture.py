@@ -110,6 +110,24 @@ combination's yhat, one target for all members (the experts setting, as the boot
 from pi the members are then scored against what the combination predicted there.  ``None`` (the default): no control
 variate, the targets above, unchanged.
 
+**Members that join late** (``step(..., awake_t)``: the specialists of Freund, Schapire, Singer & Warmuth 1997,
+"Using and combining predictors that specialize", STOC; Cesa-Bianchi & Lugosi 2006, Sec. 4.8).  A member may be
+asleep -- an adviser of a bank that is still being trained while the stream plays.  At step t the combination is
+over the awake members only, their weights renormalised,
+
+    yhat_t = sum_{i in A_t} w_{t,i} y_{t,i} / sum_{i in A_t} w_{t,i},
+
+and a member's loss on the target of step s counts only if it was awake at s (its prediction then is what is
+scored).  A member asleep at s is charged instead the Hedge loss of the members awake at s, h_s = sum_{i in A_s}
+w~_i l_{s,i} (w~: the current weights renormalised over A_s): the specialists reduction, under which the weights of
+the awake members relative to each other are exactly those of the Hedge over them alone, and a member that wakes
+enters with the combination's record instead of a clean slate (ahead of members that did worse than the combination
+while it slept, behind those that did better).  The regret to a member i then holds over the rounds it was awake
+(Freund et al. 1997, Thm. 1, for a constant eta; for AdaHedge the sleepers' losses enter its mixability gap as the
+reduction says, and we claim no more than that bound's flavour).  ``tests/test_mixture.py`` checks the recursion
+against a plain loop and the property that a member asleep throughout changes nothing for the others.  With every
+member awake (the default) nothing changes.
+
 Cost per step: O(N n) for the prediction and O(H n + N n) for the targets (H the largest horizon); the adaptive rate
 adds O(N n_pools) (one log-sum-exp per pool that received a target).
 """
@@ -142,6 +160,8 @@ class Hedge:
     at t and the cumulants ``c_t`` (n,) of the transition t-1 -> t (ignored at t = 0); it returns yhat_t (n,).  For
     off-policy GVFs, ``hedge.step(Y_t, c_t, rho_t)`` with the importance-sampling ratios ``rho_t`` (n,) of that
     transition (1 for an on-policy GVF): the targets are per-decision importance sampled (module docstring).
+    ``awake_t`` (N,) bool: which members take part at step t (default all; module docstring, "Members that join
+    late"); an asleep member's row of ``Y_t`` is not read.
     """
 
     def __init__(self, n_members: int, gamma, form: str = "cumulative", pools=None, eta: float = 1.0, prior=None,
@@ -193,6 +213,7 @@ class Hedge:
         self._Y = np.zeros((H, self.N, n))
         self._P = np.zeros((H, n))
         self._W = np.ones((H, n))  # off-policy: W_{s,k}, the product of the ratios since step s (exactly 1 on-policy)
+        self._A = np.ones((H, self.N), dtype=bool)  # the members awake at each step of the window
         if control_variate is not None:  # the estimates V_s of each step, and each member's control-variate sums
             self._V = np.zeros((H, self.N, n))
             self._Q = np.zeros((H, self.N, n))
@@ -231,13 +252,22 @@ class Hedge:
     def _weights(self) -> np.ndarray:
         return np.exp(self._log_weights(self._rate()))
 
-    def step(self, Y_t, c_t=None, rho_t=None) -> np.ndarray:
+    def step(self, Y_t, c_t=None, rho_t=None, awake_t=None) -> np.ndarray:
         """Combine the members' predictions ``Y_t`` (N, n) at step t; first take in the cumulants ``c_t`` (n,) of the
         transition t-1 -> t (and, off-policy, its ratios ``rho_t`` (n,), >= 0), completing the targets of step
-        t - h_j.  Returns yhat_t (n,)."""
+        t - h_j.  ``awake_t`` (N,) bool: the members taking part (None: all).  Returns yhat_t (n,)."""
         Y_t = np.asarray(Y_t, dtype=np.float64)
         if Y_t.shape != (self.N, self.n):
             raise ValueError(f"Hedge.step: member predictions must have shape ({self.N}, {self.n}), got {Y_t.shape}")
+        if awake_t is None:
+            awake = np.ones(self.N, dtype=bool)
+        else:
+            awake = np.asarray(awake_t)
+            if awake.shape != (self.N,) or awake.dtype != bool or not awake.any():
+                raise ValueError(f"Hedge.step: awake_t must be {self.N} booleans with at least one True, got "
+                                 f"{awake_t!r}")
+            if not awake.all():  # an asleep member's row is not read: zero it, so no NaN or stale value leaks in
+                Y_t = np.where(awake[:, None], Y_t, 0.0)
         self.t += 1
         t = self.t
         if t > 0:
@@ -262,6 +292,9 @@ class Hedge:
         self._eta = self._rate()
         self._logw = self._log_weights(self._eta)  # this step's weights, also AdaHedge's for the targets completing now
         w = np.exp(self._logw)
+        if not awake.all():  # the combination is over the awake members, their weights renormalised
+            wa = np.where(awake[:, None], w, 0.0)
+            w = wa / wa.sum(axis=0, keepdims=True)
         self.weights = w
         y = np.einsum("ij,ij->j", w[:, self.pools], Y_t)
         if self.control_variate is not None:
@@ -272,6 +305,7 @@ class Hedge:
         self._Y[slot] = Y_t
         self._P[slot] = 0.0
         self._W[slot] = 1.0
+        self._A[slot] = awake
         if self.control_variate is not None:
             self._V[slot] = V_t
             self._Q[slot] = 0.0
@@ -295,7 +329,14 @@ class Hedge:
         self.n_targets[j] += 1
         loss = (self._Y[slots, :, j].T - G) ** 2 / self.scale[None, j]  # (N, len(j))
         inc = np.zeros((self.N, self.n_pools))
-        np.add.at(inc, (slice(None), self.pools[j]), loss)
+        asleep = ~self._A[slots]  # (len(j), N): the members asleep at each target's step s
+        if not asleep.any():
+            np.add.at(inc, (slice(None), self.pools[j]), loss)
+        else:  # specialists: a member asleep at s is charged the Hedge loss of those awake at s (module docstring)
+            w = np.exp(self._logw)[:, self.pools[j]]  # (N, len(j)): the current weights of each target's pool
+            wa = np.where(asleep.T, 0.0, w)
+            h = (wa * loss).sum(axis=0) / wa.sum(axis=0)
+            np.add.at(inc, (slice(None), self.pools[j]), np.where(asleep.T, h[None, :], loss))
         if self.adaptive:
             self._mixability_gap(inc, slice(None) if j.size == self.n else np.unique(self.pools[j]))
         self.L = self.decay * self.L + inc
@@ -305,7 +346,7 @@ class Hedge:
         this step (AdaHedge's recursion, module docstring)."""
         logw = self._logw[:, pools]
         l = loss[:, pools]
-        w = self.weights[:, pools]
+        w = np.exp(logw)  # the weights over every member (asleep ones carry the Hedge loss: the specialists' game)
         h = (w * l).sum(axis=0)
         eta = self._eta[pools]
         ftl = np.isinf(eta)

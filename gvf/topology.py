@@ -100,6 +100,9 @@ class MixtureDef:
     horizon: Optional[str] = None  # the targets' horizon: "timescale" (None), "return" or a number of steps
     half_life: Optional[float] = None  # steps; None: no forgetting
     control_variate: Optional[str] = None  # off-policy targets: None | "member" | "combination" (gvf.mixture)
+    # per member, the first step at which it takes part (None: all from step 0): a member that joins late, e.g. an
+    # adviser trained while the stream plays (gvf.mixture, "Members that join late")
+    awake_from: Optional[List[int]] = None
     record_every: int = 10  # keep the weights every this many steps (TopologyResult.mixture_weights)
 
 
@@ -390,6 +393,12 @@ class Topology:
                                 f"{M.control_variate!r}")
         if M.prior is not None and len(M.prior) != len(M.members):
             raise TopologyError(f"{where}: {len(M.prior)} prior weights for {len(M.members)} members")
+        if M.awake_from is not None:
+            af = list(M.awake_from)
+            if len(af) != len(M.members) or not all(isinstance(a, (int, np.integer)) and a >= 0 for a in af) \
+                    or min(af) != 0:
+                raise TopologyError(f"{where}: awake_from must give, per member ({len(M.members)}), the first step "
+                                    f"(an int >= 0) at which it takes part, one of them 0; got {M.awake_from!r}")
 
     def layer_is_mixture(self, li: int) -> bool:
         return self.layers[li].mixture is not None
@@ -405,6 +414,8 @@ class Topology:
                                 "half_life": L.mixture.half_life}
                 if L.mixture.control_variate is not None:  # only then: earlier descriptions stay as they were
                     d["mixture"]["control_variate"] = L.mixture.control_variate
+                if L.mixture.awake_from is not None:  # likewise
+                    d["mixture"]["awake_from"] = [int(a) for a in L.mixture.awake_from]
             else:
                 d["features"] = self.specs[i].describe()
             if self.off_policy(i):  # only then: the descriptions (cache keys) of on-policy layers stay as they were
@@ -555,6 +566,9 @@ class OnlineRun:
                          if L.mixture is not None else None for L in topo.layers]
         self._mix_log = [([], []) if L.mixture is not None else None for L in topo.layers]
         self._mix_every = [max(1, int(L.mixture.record_every)) if L.mixture is not None else None for L in topo.layers]
+        self._awake_from = [np.asarray(L.mixture.awake_from, dtype=np.int64)
+                            if L.mixture is not None and L.mixture.awake_from is not None else None
+                            for L in topo.layers]
         self._inputs, self._cumulants, self._steppers, self._rows, self._cum_rows = [], [], [], [], []
         for li, spec in enumerate(topo.specs):
             targets = [topo.gvfs[j].target for j in topo.layer_gvfs[li]]
@@ -641,7 +655,9 @@ class OnlineRun:
             if self._mixing[li]:
                 c = self._cumulant(li, values, y) if self.t > 0 else None
                 rho = self._rho(li, values) if self.t > 0 else None  # off-policy: rho_t of t-1 -> t, per GVF
-                y[self._members[li]] = h.step(y[self._mix_idx[li]], c, rho)  # Hedge: yhat_t from the members' y_t
+                af = self._awake_from[li]
+                y[self._members[li]] = h.step(y[self._mix_idx[li]], c, rho,  # Hedge: yhat_t from the members' y_t
+                                              None if af is None else self.t >= af)
                 if self.t % self._mix_every[li] == 0:
                     self._mix_log[li][0].append(self.t)
                     self._mix_log[li][1].append(h.weights.copy())

@@ -413,3 +413,108 @@ def test_adaptive_eta_stops_chasing_the_last_leader():
     W_ada, _, _, _ = _drive(b, [0.01, 0.99])
     W_slow, _, _, _ = _drive(b, [0.01, 0.99], eta=0.5)
     assert W_ada[40:, 0].min() > 0.99 and W_slow[40, 0] < 0.5
+
+
+# ---------------------------------------------------------------------------------- members that join late
+def plain_hedge_specialists(Y, C, gamma, pools, eta, prior, h, scale, A):
+    """The specialists' Hedge as a plain loop (Freund, Schapire, Singer & Warmuth 1997): A (T, N) who is awake.
+    yhat_t averages the awake members with their weights renormalised over them; on the target of step s a member
+    awake at s is charged its loss, one asleep at s the awake members' Hedge loss under the current weights
+    renormalised over those awake at s."""
+    T, N, n = Y.shape
+    P = max(pools) + 1
+    L = np.zeros((N, P))
+    out = np.zeros((T, n))
+    for t in range(T):
+        w = plain_weights(L, prior, eta)
+        for j in range(n):
+            tot = sum(w[i, pools[j]] for i in range(N) if A[t, i])
+            out[t, j] = sum(w[i, pools[j]] * Y[t, i, j] for i in range(N) if A[t, i]) / tot
+        if t == 0:
+            continue
+        inc = np.zeros((N, P))
+        for j in range(n):
+            s = t - h[j]
+            if s < 0:
+                continue
+            G = sum(gamma[j] ** k * C[s + k + 1, j] for k in range(h[j])) + gamma[j] ** h[j] * out[t, j]
+            loss = [(Y[s, i, j] - G) ** 2 / scale[j] for i in range(N)]
+            tot = sum(w[i, pools[j]] for i in range(N) if A[s, i])
+            hedge_loss = sum(w[i, pools[j]] * loss[i] for i in range(N) if A[s, i]) / tot
+            for i in range(N):
+                inc[i, pools[j]] += loss[i] if A[s, i] else hedge_loss
+        L = L + inc
+    return out
+
+
+@pytest.mark.parametrize("pool_kind", ["all", "gvf"])
+def test_members_that_join_late_equal_the_plain_loop(pool_kind):
+    """Members 1 and 3 sleep until steps 80 and 150 (advisers of a bank trained while the stream plays), member 2
+    sleeps from 200 on; against the plain loop of the specialists' Hedge, with rows of asleep members set to NaN
+    (never read)."""
+    rng = np.random.default_rng(11)
+    T, N = 260, 4
+    gamma = np.array([0.5, 0.875, 0.75])
+    n = gamma.size
+    pools = {"all": [0, 0, 0], "gvf": [0, 1, 2]}[pool_kind]
+    Y = rng.uniform(0, 1, (T, N, n))
+    C = rng.uniform(0, 1, (T, n))
+    A = np.ones((T, N), dtype=bool)
+    A[:80, 1] = False
+    A[:150, 3] = False
+    A[200:, 2] = False
+    prior = np.array([0.4, 0.3, 0.2, 0.1])
+    scale = np.array([1.0, 4.0, 0.5])
+    h = np.rint(1 / (1 - gamma)).astype(int)
+    hd = Hedge(N, gamma, pools=pools, eta=2.0, prior=prior, scale=scale)
+    Ynan = np.where(A[:, :, None], Y, np.nan)
+    got = np.array([hd.step(Ynan[t], C[t] if t else None, awake_t=A[t]) for t in range(T)])
+    ref = plain_hedge_specialists(Y, C, gamma, pools, 2.0, prior, h, scale, A)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    assert np.all(hd.weights[2] == 0.0) and np.allclose(hd.weights.sum(axis=0), 1.0)
+
+
+def test_a_member_asleep_throughout_changes_nothing_for_the_others():
+    """The specialists' property: with member 2 asleep at every step, the combination is, to rounding, the Hedge over
+    members 0 and 1 alone with their prior renormalised (a consequence of charging the sleeper the Hedge loss)."""
+    rng = np.random.default_rng(5)
+    T, n = 300, 2
+    gamma = np.array([0.8, 0.9])
+    Y = rng.uniform(0, 1, (T, 3, n))
+    C = rng.uniform(0, 1, (T, n))
+    three = Hedge(3, gamma, eta=4.0, prior=[0.5, 0.3, 0.2])
+    two = Hedge(2, gamma, eta=4.0, prior=[0.5, 0.3])
+    awake = np.array([True, True, False])
+    for t in range(T):
+        c = C[t] if t else None
+        np.testing.assert_allclose(three.step(Y[t], c, awake_t=awake), two.step(Y[t, :2], c), rtol=0, atol=1e-12)
+
+
+def test_a_member_that_wakes_enters_with_the_combinations_record():
+    """A good member asleep for the first half enters behind a member that was as good all along (it slept through
+    the rounds the other won against a bad one) and ahead of the bad one; and the bad one's weight falls."""
+    rng = np.random.default_rng(2)
+    T = 400
+    gamma = np.array([0.5])
+    C = rng.uniform(0, 1, (T, 1))
+    truth = np.zeros((T, 1))  # the 2-step return the targets converge to, approximately: use the cumulants
+    for t in range(T - 2):
+        truth[t] = C[t + 1] + 0.5 * C[t + 2]
+    Y = np.stack([truth, truth + 0.8, truth], axis=1)  # member 1 is biased, 0 and 2 are right
+    A = np.ones((T, 3), dtype=bool)
+    A[:200, 2] = False
+    hd = Hedge(3, gamma, eta=1.0)
+    for t in range(T):
+        hd.step(Y[t], C[t] if t else None, awake_t=A[t])
+        if t == 199:
+            L_wake = hd.L[:, 0].copy()
+    assert L_wake[0] < L_wake[2] < L_wake[1]
+    assert hd.weights[1, 0] < 1e-3 and hd.weights[0, 0] > hd.weights[2, 0] > 0.1
+
+
+def test_awake_is_checked():
+    hd = Hedge(2, [0.5])
+    with pytest.raises(ValueError, match="awake_t must be 2 booleans with at least one True"):
+        hd.step(np.zeros((2, 1)), awake_t=np.array([False, False]))
+    with pytest.raises(ValueError, match="awake_t"):
+        hd.step(np.zeros((2, 1)), awake_t=np.array([1, 0]))

@@ -224,3 +224,30 @@ def test_a_layer_learned_a_chunk_at_a_time_equals_the_step_by_step_loop(trace):
     for a, b in zip(fast.hordes, loop.hordes):
         np.testing.assert_allclose(a.weights, b.weights, rtol=1e-10, atol=1e-12)
         assert a.t == b.t
+
+
+def test_a_mixture_member_that_joins_late_is_wired_as_hedge_with_its_awake_steps():
+    """MixtureDef.awake_from: member b takes part from step 150 on; the layer's output is Hedge driven by hand with
+    the members' outputs, the cumulants and the awake mask t >= awake_from; the description names it; a bad list is
+    refused naming the layer and the key."""
+    from gvf.mixture import Hedge
+    from gvf.topology import MixtureDef
+
+    table = _pulses(400)
+    lay = [LayerDef("a", FeaturesDef([FeatureSignal("s1", tiles=1)], tilings=1), [GroupDef("a", "s3", [4])]),
+           LayerDef("b", FeaturesDef([FeatureSignal("s2", tiles=1)], tilings=1), [GroupDef("b", "s3", [4])])]
+    mix = LayerDef("m", groups=[GroupDef("m", "s3", [4])],
+                   mixture=MixtureDef(members=[["a_4"], ["b_4"]], eta=3.0, awake_from=[0, 150]))
+    topo = Topology(lay + [mix], recorded=list(RANGES), signal_ranges=RANGES)
+    res = topo.run(table)
+    col = {n: i for i, n in enumerate(topo.names)}
+    hd = Hedge(2, [1 - 1 / 4], eta=3.0, scale=np.array([(topo.ranges["m_4"][1] - topo.ranges["m_4"][0]) ** 2]))
+    ref = [hd.step(res.predictions[t][[[col["a_4"]], [col["b_4"]]]], [table["s3"][t]] if t else None,
+                   awake_t=np.array([True, t >= 150]))[0] for t in range(400)]
+    np.testing.assert_allclose(res.predictions[:, col["m_4"]], ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.predictions[:150, col["m_4"]], res.predictions[:150, col["a_4"]], atol=1e-12)
+    assert topo.describe()[-1]["mixture"]["awake_from"] == [0, 150]
+    with pytest.raises(TopologyError, match="mixture layer 'm': awake_from"):
+        Topology(lay + [LayerDef("m", groups=[GroupDef("m", "s3", [4])],
+                                 mixture=MixtureDef(members=[["a_4"], ["b_4"]], awake_from=[5, 150]))],
+                 recorded=list(RANGES), signal_ranges=RANGES)
