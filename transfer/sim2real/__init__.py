@@ -16,6 +16,7 @@ compose it; neither imports the other, and nothing here reads a Hydra config (``
 ``sources``         the arm's advisers: loaded from URIs or trained (in simulation, on recorded logs, or both)
 ``reallogs``        recorded logs read as the experiment's ``real`` mapping says; a pool without the scored log
 ``bank``            the bank arms' scene hypotheses
+``growth``          a bank that grows while the log plays: the trigger (how much of the stream the bank explains)
 ``arms``            the arms (none, frozen, warm_start, prior, ensemble, bank, safe): what each one differs in
 ``simcache``        simulated sessions cached by the content of their config, shared by parallel jobs
 ``diagnostics``     the advice's zero-shot error and TD errors, the bank's weights
