@@ -6,7 +6,7 @@ import pytest
 from transfer.sim2real.growth import completed_targets, explained_online, trigger_step
 
 
-def _plain(y, c, gamma, b, h, window):
+def _plain(y, c, gamma, b, h, window, width, eps):
     T, n = y.shape
     G = np.full((T, n), np.nan)
     for j in range(n):
@@ -20,11 +20,9 @@ def _plain(y, c, gamma, b, h, window):
             S = [s for s in range(last - window + 1, last + 1) if s >= 0 and np.isfinite(G[s, j])]
             if len(S) < window:
                 continue
-            g = np.array([G[s, j] for s in S])
-            e = np.array([y[s, j] - G[s, j] for s in S])
-            var = ((g - g.mean()) ** 2).sum()
-            if var > 1e-12 * max(1.0, (g * g).sum()):
-                vals.append(1 - (e ** 2).sum() / var)
+            err = sum((y[s, j] - G[s, j]) ** 2 for s in S)
+            energy = sum(G[s, j] ** 2 for s in S) + window * (eps * width[j]) ** 2
+            vals.append(1 - err / energy)
         if vals:
             E[t] = np.mean(vals)
     return G, E
@@ -35,9 +33,11 @@ def test_equals_the_plain_loop():
     T = 200
     gamma, b, h = np.array([0.5, 0.9]), np.array([1.0, 0.1]), np.array([2, 10])
     y, c = rng.uniform(0, 1, (T, 2)), rng.uniform(0, 1, (T, 2))
-    G_ref, E_ref = _plain(y, c, gamma, b, h, 15)
+    width = np.array([2.0, 1.0])
+    G_ref, E_ref = _plain(y, c, gamma, b, h, 15, width, 0.05)
     np.testing.assert_allclose(completed_targets(y, c, gamma, b, h), G_ref, rtol=0, atol=1e-12, equal_nan=True)
-    np.testing.assert_allclose(explained_online(y, c, gamma, b, h, 15), E_ref, rtol=0, atol=1e-9, equal_nan=True)
+    np.testing.assert_allclose(explained_online(y, c, gamma, b, h, 15, width, 0.05), E_ref, rtol=0, atol=1e-9,
+                               equal_nan=True)
 
 
 def test_causal_a_change_after_t_leaves_e_t_alone():
@@ -51,25 +51,137 @@ def test_causal_a_change_after_t_leaves_e_t_alone():
     assert not np.allclose(E[70:], E2[70:], equal_nan=True)
 
 
-def test_an_exact_combination_explains_all_and_a_constant_none():
+def test_an_exact_combination_explains_all_and_predicting_zero_nothing():
     """y = the discounted sum of future cumulants (the h-step target's fixed point on a known stream: computed
-    backwards), so every target equals y: E = 1; a constant prediction: E <= 0 (no better than the window's mean)."""
+    backwards), so every target equals y: E = 1; predicting 0: E = the floor's share, F / (sum G^2 + F), about 0;
+    predicting a wall where there is none (cumulants 0, predictions 1, so every target is gamma^h, the bootstrap):
+    E = 1 - (1 - g)^2 / (g^2 + (eps r)^2) with g = gamma^h, < 0."""
     rng = np.random.default_rng(5)
     T, gamma = 400, 0.75
     c = rng.uniform(0, 1, (T, 1))
     v = np.zeros((T, 1))
     for t in range(T - 2, -1, -1):
         v[t] = c[t + 1] + gamma * v[t + 1]
-    E = explained_online(v, c, gamma, 1.0, 4, 20)
-    np.testing.assert_allclose(E[30:], 1.0, atol=1e-9)
-    E0 = explained_online(np.full((T, 1), v.mean()), c, gamma, 1.0, 4, 20)
-    assert np.nanmax(E0) <= 1e-9
+    np.testing.assert_allclose(explained_online(v, c, gamma, 1.0, 4, 20)[30:], 1.0, atol=1e-9)
+    E0 = explained_online(np.zeros((T, 1)), c, gamma, 1.0, 4, 20, width=4.0, eps=0.01)
+    assert np.nanmax(E0) < 0.01 and np.nanmin(E0) > 0
+    E_none = explained_online(np.ones((T, 1)), np.zeros((T, 1)), gamma, 1.0, 4, 20, width=4.0, eps=0.01)
+    g = gamma ** 4
+    np.testing.assert_allclose(E_none[30:], 1 - (1 - g) ** 2 / (g ** 2 + 0.04 ** 2), atol=1e-9)
+    assert np.nanmax(E_none[30:]) < 0
 
 
 def test_trigger_step_and_checks():
     e = np.array([np.nan, 0.9, -0.5, 0.8, -0.1, 0.3])
     assert trigger_step(e, 0, 0.0) == 2 and trigger_step(e, 3, 0.0) == 4 and trigger_step(e, 5, 0.0) is None
-    with pytest.raises(ValueError, match="window must be >= 2"):
-        explained_online(np.zeros((5, 1)), np.zeros((5, 1)), 0.5, 1.0, 2, 1)
+    with pytest.raises(ValueError, match="window must be >= 1"):
+        explained_online(np.zeros((5, 1)), np.zeros((5, 1)), 0.5, 1.0, 2, 0)
     with pytest.raises(ValueError, match="y and c must be"):
         completed_targets(np.zeros((5, 1)), np.zeros((4, 1)), 0.5, 1.0, 2)
+
+
+# ------------------------------------------------------------------------------ the bank that grows, end to end
+@pytest.fixture(scope="module")
+def far_wall_log(tmp_path_factory):
+    """A 24-s stream of the robot spinning 0.42 m from a wall (the nominal robot): a scene the test's bank, one
+    hypothesis at 0.15 m, does not cover."""
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("grow") / "wall042.parquet"
+    subprocess.run([sys.executable, "-m", "sim.record", "robot=create2", "arena=wall", "behaviour=spin_constant",
+                    "domain=nominal", "duration_s=24", "seed=3", "sim.arena.walls.0.distance=0.42", "progress=false",
+                    f"out={out}"], check=True, capture_output=True)
+    return out
+
+
+def _grow_setup(compose, tmp_path, log, *extra):
+    from transfer.config import adviser_plan, transfer_inputs
+    from transfer.experiments.transfer import load_real
+    from transfer.infra.tracking import Tracker
+    from transfer.sim2real import obtain_advisers, question_table
+
+    cfg = compose("experiment=lightbump_transfer", "adviser=bank", "real=shipped", f"real.path={log}",
+                  "sim/domain=nominal", "progress=false", f"paths.root={tmp_path}", "transfer.sim_duration_s=20",
+                  "adviser.bank.scenes={arena.walls.*.distance:[0.15]}", "adviser.bank.arenas=[wall]",
+                  "adviser.bank.also=[]", "adviser.bank.grow.enabled=true", "adviser.bank.grow.window_s=3",
+                  "adviser.bank.grow.min_s=3", "adviser.bank.grow.fit_min_s=5",
+                  "adviser.bank.grow.scenes={arena.walls.*.distance:[0.15,0.3,0.42]}",
+                  "adviser.bank.grow.arenas=[wall]", "adviser.bank.grow.behaviours=[spin_constant]",
+                  "adviser.bank.grow.also=[]", "adviser.bank.grow.session_s=20", "adviser.bank.grow.latency_s=2",
+                  *extra)
+    inputs = transfer_inputs(cfg)
+    plan = adviser_plan(cfg, inputs.arm)
+    log_table, _, _ = load_real(cfg)
+    table, ranges = question_table(log_table, inputs.questions, inputs.features, str(log))
+    tracker = Tracker(cfg.tracking.uri, "t", enabled=False)
+    advisers, _ = obtain_advisers(inputs, plan, tracker)
+    return inputs, plan, log_table, table, ranges, advisers, tracker
+
+
+def test_a_bank_that_does_not_cover_the_scene_grows_the_right_member_causally(compose, tmp_path, far_wall_log):
+    """The bank (one adviser, wall at 0.15 m) explains nothing of a stream 0.42 m from a wall: the trigger fires
+    after min_s, the fit picks 0.42 m among the candidates the bank lacks (0.30, 0.42; 0.15 is the bank's own), the
+    member joins latency_s after the fit; before it joins the bank's output is its one adviser's prediction exactly;
+    after, the combination moves to it.  And it is causal: a stream changed after the fit's end gives the same
+    trigger, fit and join, and the same bank output until the join."""
+    from transfer.sim2real.growth import grow_bank
+    from transfer.sim2real.topology import arm_topology
+
+    inputs, plan, log_table, table, ranges, advisers, tracker = _grow_setup(compose, tmp_path, far_wall_log)
+    assert len(advisers) == 1
+    grown_advisers, grown = grow_bank(inputs, plan, advisers, table, log_table, ranges, tracker)
+    (m,) = grown.members
+    assert m["hypothesis"].endswith("walls.*.distance=0.42") and m["fit_candidates"] == 2, m
+    assert m["trigger_s"] >= 3.0 and m["explained_at_trigger"] < 0.0 and m["fit_at_s"] >= 5.0 - 0.05
+    t = log_table["t"].to_numpy() - log_table["t"].iloc[0]
+    join = grown.awake_from[1]
+    assert t[join - 1] < m["fit_at_s"] + 2.0 <= t[join] and abs(m["joined_s"] - t[join]) < 1e-9
+    assert (len(grown_advisers), grown.slots) == (2, 0)
+
+    topo, hordes, _ = arm_topology(inputs, list(table), ranges, grown_advisers, plan.bank, grown.awake_from,
+                                   grown.slots)
+    res = topo.run(table, hordes=hordes)
+    col = {n: i for i, n in enumerate(topo.names)}
+    bank = [col[n] for n in topo.names if n.startswith("bank_")]
+    adv0 = [col[n.replace("bank_", "adv0_", 1)] for n in topo.names if n.startswith("bank_")]
+    np.testing.assert_allclose(res.predictions[:join][:, bank], res.predictions[:join][:, adv0], rtol=0, atol=1e-12)
+    steps, W = res.mixture_weights["bank"]
+    assert W[steps >= join][-1, 1, 0] > 0.9  # the grown member leads at the end
+
+    # causality: the stream after the fit's end replaced by another scene's
+    fit_at = int(np.searchsorted(t, m["fit_at_s"]))
+    changed = {k: v.copy() for k, v in table.items()}
+    for k, v in changed.items():
+        if k.startswith("light_bump") or k.startswith("q/"):
+            v[fit_at + 1:] = v[fit_at + 1:][::-1]
+    log2 = log_table.copy()
+    for k in log2.columns:
+        if k.startswith("light_bump"):
+            log2.loc[fit_at + 1:, k] = log2[k].to_numpy()[fit_at + 1:][::-1]
+    adv2, grown2 = grow_bank(inputs, plan, advisers, changed, log2, ranges, tracker)
+    assert grown2.awake_from == grown.awake_from and grown2.members[0]["hypothesis"] == m["hypothesis"]
+    topo2, hordes2, _ = arm_topology(inputs, list(changed), ranges, adv2, plan.bank, grown2.awake_from, grown2.slots)
+    res2 = topo2.run(changed, hordes=hordes2)
+    np.testing.assert_allclose(res2.predictions[:fit_at + 1], res.predictions[:fit_at + 1], rtol=0, atol=1e-12)
+
+
+def test_a_bank_that_covers_the_scene_does_not_grow(compose, tmp_path, far_wall_log):
+    """The same stream with the bank's one hypothesis at 0.42 m: the bank explains its targets, no trigger."""
+    from transfer.sim2real.growth import grow_bank
+
+    inputs, plan, log_table, table, ranges, advisers, tracker = _grow_setup(
+        compose, tmp_path, far_wall_log, "adviser.bank.scenes={arena.walls.*.distance:[0.42]}")
+    grown_advisers, grown = grow_bank(inputs, plan, advisers, table, log_table, ranges, tracker)
+    assert grown.members == [] and grown.slots == 1 and len(grown_advisers) == 1
+    assert grown.awake_from == [0, len(log_table) + 1]
+
+
+def test_grow_settings_are_checked_naming_the_key(compose):
+    from transfer.config import adviser_plan
+
+    for bad, key in (("adviser.bank.grow.window_s=0", "window_s"), ("adviser.bank.grow.max_new=0", "max_new"),
+                     ("adviser.bank.grow.latency_s=-1", "latency_s")):
+        with pytest.raises(ValueError, match=f"adviser.bank.grow.{key}"):
+            adviser_plan(compose("experiment=lightbump_transfer", "adviser=bank", "adviser.bank.grow.enabled=true",
+                                 bad))

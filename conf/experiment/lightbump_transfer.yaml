@@ -34,6 +34,25 @@ adviser:
       - {arena: box_room, behaviour: spin_constant}   # nothing in range (the room's walls are 1.25 m away)
       - {arena: box_room, behaviour: wander}          # driving into walls and boxes and backing off
       - {behaviour: wander}                           # driving at the wall and backing off
+    grow:               # adviser.bank.grow.enabled=true: a bank that grows while the log plays (issue 25, Deliver 3;
+      enabled: false    # transfer/sim2real/growth.py). Declared 2026-12-25 07:56, before any run of it:
+      window_s: 12.0    # the trigger's window: about one spin turn of the real logs (11-12 s at 53-71 mm/s)
+      min_s: 12.0       # not before one turn has been seen
+      explained: 0.0    # trigger: over the last turn the bank is no better than predicting 0 (where learning from
+                        # scratch starts): it explains none of its targets' energy (transfer/sim2real/growth.py)
+      fit_min_s: 12.0   # the scene is fitted to at least one turn of the stream
+      scenes:           # the candidates: the simulator's wall and corner scenes over a wider range than the bank's,
+        arena.walls.*.distance: [0.13, 0.19, 0.25, 0.31, 0.37, 0.43, 0.49]   # spun at a constant or a random speed,
+      arenas: [wall, corner]                                                   # and the box room in every behaviour
+      behaviours: [spin_constant, spin_random_speed]
+      also:
+        - {arena: box_room, behaviour: spin_constant}
+        - {arena: box_room, behaviour: spin_random_speed}
+        - {arena: box_room, behaviour: wander}
+        - {behaviour: wander}
+      session_s: 60.0   # the new adviser's simulated session (the bank's: transfer.sim_duration_s = 180 s)
+      max_new: 1
+      latency_s: null   # it joins after the fit's and the training's wall time on this machine (measured)
 evaluation:
   window: 100
 transfer:

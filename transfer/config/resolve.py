@@ -10,7 +10,7 @@ from gvf.mixture import CONTROL_VARIATES
 from irobot.paths import conf_dir
 from transfer.sim2real import AdviserPlan, CalibrationPlan, TransferInputs
 from transfer.sim2real.arms import get_arm
-from transfer.sim2real.bank import BankPlan, Combine, hypotheses, named_groups
+from transfer.sim2real.bank import BankPlan, Combine, GrowPlan, hypotheses, named_groups
 from transfer.sim2real.calibration import objectives
 from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.calibration.params import parse_params
@@ -71,6 +71,29 @@ def objective_node(name: str = objectives.DEFAULT, **settings) -> dict:
     return node
 
 
+def _grow_plan(G) -> GrowPlan:
+    """adviser.bank.grow resolved and checked (each key named in its error): the candidates are the product of its
+    scenes, arenas and behaviours, then its `also`."""
+    if not G.enabled:
+        return GrowPlan()
+    for key, ok, want in (("window_s", G.window_s > 0, "> 0 s"), ("min_s", G.min_s >= 0, ">= 0 s"),
+                          ("fit_min_s", G.fit_min_s > 0, "> 0 s"), ("session_s", G.session_s > 0, "> 0 s"),
+                          ("max_new", isinstance(G.max_new, int) and G.max_new >= 1, "an integer >= 1"),
+                          ("explained", G.explained <= 1, "<= 1 (a fraction of variance explained)"),
+                          ("latency_s", G.latency_s is None or G.latency_s >= 0, "null (measured) or >= 0 s")):
+        if not ok:
+            raise ValueError(f"adviser.bank.grow.{key}: expected {want}, got {getattr(G, key)!r}")
+    base = hypotheses(G.scenes, G.arenas)
+    cands = [{**h, "behaviour": str(b)} for b in G.behaviours for h in base] if G.behaviours else \
+        (base if (G.scenes or G.arenas) else [])
+    cands += hypotheses({}, (), G.also)[1:] if G.also else []  # hypotheses({}) starts with the empty one
+    if not cands:
+        raise ValueError("adviser.bank.grow: no candidate scenes (give scenes, arenas, behaviours or also)")
+    return GrowPlan(enabled=True, window_s=float(G.window_s), min_s=float(G.min_s), explained=float(G.explained),
+                    fit_min_s=float(G.fit_min_s), candidates=cands, session_s=float(G.session_s),
+                    max_new=int(G.max_new), latency_s=None if G.latency_s is None else float(G.latency_s))
+
+
 def _node(x):
     """A config node as a plain dict (None stays None)."""
     return None if x is None else OmegaConf.to_container(x, resolve=True) if OmegaConf.is_config(x) else x
@@ -96,8 +119,10 @@ def adviser_plan(cfg, arm=None):
                 raise ValueError(f"adviser.bank.{name}.control_variate: expected null, member or combination, got "
                                  f"{cv!r}")
         hyps = hypotheses(B.scenes, B.arenas, B.also)
-        bank = BankPlan(hypotheses=hyps, named=bank_named_nodes(hyps), combine=Combine(**vars(B.combine)),
-                        safe=Combine(**vars(B.safe)), scratch_prior=float(B.scratch_prior))
+        grow = _grow_plan(B.grow)
+        bank = BankPlan(hypotheses=hyps, named=bank_named_nodes(hyps + grow.candidates),
+                        combine=Combine(**vars(B.combine)), safe=Combine(**vars(B.safe)),
+                        scratch_prior=float(B.scratch_prior), grow=grow)
     n = int(A.ensemble_size) if arm.n_advisers == "ensemble_size" else len(bank.hypotheses) \
         if arm.n_advisers == "bank" else int(arm.n_advisers)
     sim, domain_name = None, ""

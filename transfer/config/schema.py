@@ -113,6 +113,30 @@ class CombineConfig:
 
 
 @dataclass
+class GrowConfig:
+    """adviser.bank.grow: a bank that grows while the log plays (transfer/sim2real/growth.py).  When the bank's
+    combination explains less than `explained` of the energy of its own completed targets (against predicting 0)
+    over the last `window_s` seconds (not before `min_s`), the scene is fitted to the stream so far (at least `fit_min_s` of it; the statistics
+    objective, the robot fixed) among the candidates -- the product of `scenes`, `arenas` and `behaviours`, plus
+    `also` (the bank's syntax) --, an adviser is trained in the best one not already in the bank (`session_s`
+    simulated seconds) and joins the bank's combination when it would be ready on the robot: after the fit's and the
+    training's measured wall time (`latency_s: null`) or a given latency; at most `max_new` of them."""
+
+    enabled: bool = False
+    window_s: float = 4.0
+    min_s: float = 6.0
+    explained: float = 0.0
+    fit_min_s: float = 10.0
+    scenes: Dict[str, List[float]] = field(default_factory=dict)
+    arenas: List[str] = field(default_factory=list)
+    behaviours: List[str] = field(default_factory=list)
+    also: List[Dict[str, Any]] = field(default_factory=list)
+    session_s: float = 60.0
+    max_new: int = 1
+    latency_s: Optional[float] = None
+
+
+@dataclass
 class BankConfig:
     """adviser=bank | safe: one adviser per scene hypothesis, the product of `scenes` (dotted sim settings -> values;
     `*` for every item of a list, e.g. arena.walls.*.distance) and `arenas` (conf/sim/arena names; empty: the
@@ -131,6 +155,7 @@ class BankConfig:
     # (tests/test_bank.py)
     safe: CombineConfig = field(default_factory=lambda: CombineConfig(eta="adaptive", pool="gvf", horizon="return"))
     scratch_prior: float = 0.99
+    grow: GrowConfig = field(default_factory=GrowConfig)
 
 
 @dataclass

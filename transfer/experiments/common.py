@@ -357,7 +357,7 @@ def write_outputs(cfg, out_dir: Path, topology: Topology, table: Mapping[str, np
     files[-1].write_text(json.dumps(topology.describe(), indent=1))
     summary = {"experiment": name, "mlflow_run_id": run_id, "tracking_uri": tracking_uri,
                "metrics": {k: (float(v) if np.isfinite(v) else None) for k, v in metrics.items()
-                           if k.startswith(("nrmse/", "auc_nrmse/", "adviser/", "bank/", "safe/"))}, **(extra_summary or {})}
+                           if k.startswith(("nrmse/", "auc_nrmse/", "adviser/", "bank/", "safe/", "grow/"))}, **(extra_summary or {})}
     files.append(out_dir / "summary.json")
     files[-1].write_text(json.dumps(summary, indent=1))
     return files

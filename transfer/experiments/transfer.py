@@ -48,6 +48,7 @@ from transfer.infra.plots import plot_weights
 from transfer.infra.tracking import sweep_tag
 from transfer.sim2real import arm_topology, obtain_advisers, question_table, run_variants
 from transfer.sim2real.diagnostics import advice, adviser_ids, bank_summary, weight_points, zero_shot_metrics
+from transfer.sim2real.growth import grow_bank
 from transfer.sim2real.reallogs import read_real_log
 
 log = logging.getLogger(__name__)
@@ -147,7 +148,12 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
     stages = stage_tracker(tracker)  # the stages and the selection runs: <experiment>/stages (transfer.infra.dashboard)
     advisers, calibration = obtain_advisers(inputs, plan, stages, stage_tags(cfg, inputs, plan, "adviser", base),
                                             exclude=exclude)
-    topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
+    grown = None
+    if inputs.arm.bank and plan.bank is not None and plan.bank.grow.enabled:  # a bank that grows while the log plays
+        advisers, grown = grow_bank(inputs, plan, advisers, table, log_table, ranges, stages,
+                                    stage_tags(cfg, inputs, plan, "grow", base), exclude)
+    topo, hordes, real_names = arm_topology(inputs, list(table), ranges, advisers, plan.bank,
+                                            *((grown.awake_from, grown.slots) if grown else (None, 0)))
     topo.check_table(table)
     t = log_table["t"].to_numpy(dtype=float)
     ev = cfg.evaluation
@@ -163,6 +169,11 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
         metrics.update(learned.metrics())
         dt = float(np.median(np.diff(t)))
         metrics.update({"real/dt_s": dt, "real/steps": float(len(t)), "real/n_advisers": float(len(advisers))})
+        if grown is not None:
+            metrics.update(grown.metrics())
+            run.set_tags({"grown": "; ".join(f"{m['hypothesis']} (joined "
+                                             f"{'never' if m['joined_s'] is None else format(m['joined_s'], '.1f') + ' s'})"
+                                             for m in grown.members) or "none"})
         n_js = int(round(T.jumpstart_s / dt))
         metrics.update(jumpstart(details, learned, topo, n_js))
         adv = advice(topo, learned.Y, real_names, advisers, table)

@@ -29,7 +29,7 @@ from typing import Dict, List, Mapping, Optional, Sequence
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Combine", "BankPlan", "hypotheses", "named_groups", "apply_hypothesis", "hypothesis_label"]
+__all__ = ["Combine", "GrowPlan", "BankPlan", "hypotheses", "named_groups", "apply_hypothesis", "hypothesis_label"]
 
 NAMED = ("arena", "behaviour")  # hypothesis keys that name a conf/sim/<group>/<name>.yaml file
 
@@ -46,6 +46,25 @@ class Combine:
 
 
 @dataclass
+class GrowPlan:
+    """A bank that grows while the log plays (``adviser.bank.grow``, :mod:`transfer.sim2real.growth`): when the bank
+    explains less than ``explained`` of its targets' energy (against predicting 0) over the last ``window_s`` (not before ``min_s``), the
+    scene is fitted among ``candidates`` to the stream so far (at least ``fit_min_s`` of it) with the robot fixed, an
+    adviser is trained in it (``session_s`` simulated seconds) and joins the bank when it would be ready: after the
+    fit's and the training's wall time (``latency_s``: None) or a given latency; at most ``max_new`` of them."""
+
+    enabled: bool = False
+    window_s: float = 4.0
+    min_s: float = 6.0
+    explained: float = 0.0
+    fit_min_s: float = 10.0
+    candidates: List[dict] = field(default_factory=list)
+    session_s: float = 60.0
+    max_new: int = 1
+    latency_s: Optional[float] = None
+
+
+@dataclass
 class BankPlan:
     """The hypotheses (one dict of settings each), how the bank combines its advisers, and -- for ``safe`` -- how the
     arm combines the bank's real GVFs with learning from scratch (prior weight ``scratch_prior`` on scratch)."""
@@ -55,6 +74,7 @@ class BankPlan:
     combine: Combine = field(default_factory=lambda: Combine(eta=10.0, pool="all"))
     safe: Combine = field(default_factory=lambda: Combine(eta="adaptive", pool="gvf", horizon="return"))
     scratch_prior: float = 0.99
+    grow: GrowPlan = field(default_factory=GrowPlan)
 
 
 def named_groups(hyps: Sequence[dict]) -> list[tuple[str, str]]:

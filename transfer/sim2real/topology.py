@@ -27,13 +27,19 @@ class ArmTopology:
 
 
 def arm_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, advisers: list,
-                 bank=None) -> ArmTopology:
+                 bank=None, awake_from: Sequence[int] | None = None, slots: int = 0,
+                 bank_only: bool = False) -> ArmTopology:
     """Layers for a real log with the learning-table ``columns`` and their ``ranges``; the learners, weights set.
-    ``bank`` (a :class:`transfer.sim2real.bank.BankPlan`): how the bank arms combine (needed for them)."""
+    ``bank`` (a :class:`transfer.sim2real.bank.BankPlan`): how the bank arms combine (needed for them).  A bank that
+    grows (:mod:`transfer.sim2real.growth`): ``slots`` more members after the advisers, not yet trained (their
+    weights 0), and ``awake_from`` the first step of each member (the advisers' and the slots'); ``bank_only``: the
+    advisers and their combination only, no real GVFs (what the growth's trigger reads)."""
     if inputs.arm.bank:
         if bank is None:
             raise ValueError(f"adviser={inputs.arm.name}: the bank's combination settings are needed (adviser.bank)")
-        return _bank_topology(inputs, columns, ranges, advisers, bank)
+        return _bank_topology(inputs, columns, ranges, advisers, bank, awake_from, slots, bank_only)
+    if awake_from is not None or slots or bank_only:
+        raise ValueError(f"adviser={inputs.arm.name}: awake_from, slots and bank_only are for the bank arms")
     arm, questions = inputs.arm, inputs.questions
     fed = advisers if arm.feeds_outputs else []
     layers = []
@@ -58,13 +64,15 @@ def arm_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, a
     return ArmTopology(topo, hordes, real_names)
 
 
-def _mixture(combine, members: list, prior=None) -> MixtureDef:
+def _mixture(combine, members: list, prior=None, awake_from=None) -> MixtureDef:
     eta = combine.eta if combine.eta == "adaptive" else float(combine.eta)
     return MixtureDef(members=members, pool=combine.pool, eta=eta, prior=prior, horizon=combine.horizon,
-                      half_life=combine.half_life, control_variate=combine.control_variate)
+                      half_life=combine.half_life, control_variate=combine.control_variate,
+                      awake_from=None if awake_from is None else [int(a) for a in awake_from])
 
 
-def _bank_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, advisers: list, bank) -> ArmTopology:
+def _bank_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, advisers: list, bank,
+                   awake_from=None, slots: int = 0, bank_only: bool = False) -> ArmTopology:
     """The bank arms (``transfer.sim2real.bank``):
 
     1. ``advisers``: every adviser of the bank, frozen, in one layer (they share the feature spec: the real GVFs' own
@@ -85,26 +93,31 @@ def _bank_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict,
         raise ValueError(f"adviser={arm.name}: the bank's advisers read different features; they must share one "
                          f"feature spec (transfer.features)")
     base = [gvf_name(q.name, s) for q in questions for s in q.timescales]
-    groups = [g for i in range(len(advisers)) for g in question_groups(questions, f"adv{i}_")]
+    n = len(advisers) + int(slots)
+    if awake_from is not None and len(awake_from) != n:
+        raise ValueError(f"adviser={arm.name}: awake_from gives {len(awake_from)} steps for {n} members")
+    groups = [g for i in range(n) for g in question_groups(questions, f"adv{i}_")]
     layers = [LayerDef("advisers", advisers[0].features_def(), groups, alpha=0.0, lam=0.0),
               LayerDef("bank", groups=question_groups(questions, "bank_"),
-                       mixture=_mixture(bank.combine, [[f"adv{i}_{b}" for b in base] for i in range(len(advisers))]))]
+                       mixture=_mixture(bank.combine, [[f"adv{i}_{b}" for b in base] for i in range(n)],
+                                        awake_from=awake_from))]
     prior = [f"bank_{b}" for b in base]
-    if arm.scratch_member:
+    if not bank_only and arm.scratch_member:
         layers += [LayerDef("withbank", copy.deepcopy(inputs.features), question_groups(questions, "withbank_"),
                             prior=prior),
                    LayerDef("scratch", copy.deepcopy(inputs.features), question_groups(questions, "scratch_")),
                    LayerDef("real", groups=question_groups(questions),
                             mixture=_mixture(bank.safe, [[f"scratch_{b}" for b in base], [f"withbank_{b}" for b in base]],
                                              prior=[bank.scratch_prior, 1.0 - bank.scratch_prior]))]
-    else:
+    elif not bank_only:
         layers.append(LayerDef("real", copy.deepcopy(inputs.features), question_groups(questions), prior=prior))
     topo = Topology(layers, recorded=list(columns), signal_ranges=ranges, learner=inputs.learner,
                     feature_defaults=inputs.feature_defaults)
     hordes = topo.build_hordes()
     h = hordes[0]
-    stacked = np.concatenate([a.weights for a in advisers], axis=0)
-    if stacked.shape != (h.n_gvf, h.n_features) or not np.allclose(h.gamma, np.concatenate([a.gammas for a in advisers])):
+    stacked = np.concatenate([a.weights for a in advisers] + [np.zeros_like(advisers[0].weights)] * int(slots), axis=0)
+    gammas = np.concatenate([a.gammas for a in advisers] + [advisers[0].gammas] * int(slots))
+    if stacked.shape != (h.n_gvf, h.n_features) or not np.allclose(h.gamma, gammas):
         raise ValueError(f"adviser={arm.name}: the bank's advisers do not answer the questions' GVFs")
     h.weights = stacked
     real_names = [g.name for g in topo.gvfs if g.layer == len(layers) - 1]
