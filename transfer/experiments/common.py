@@ -299,6 +299,8 @@ def run_params(cfg, arm=None) -> dict:
             A.pop("ensemble_size", None)
         if not arm.bank:
             A.pop("bank", None)
+        elif not (A["bank"].get("grow") or {}).get("enabled", False):
+            A["bank"]["grow"] = {"enabled": False}  # a bank that does not grow: its growth settings do not apply
     if c.get("real") is None:
         c.pop("real", None)
     return flatten(c)
