@@ -124,6 +124,10 @@ class LayerDef:
     prior_weight: float = 1.0
     # set for a combining layer (no features, no learner): its GVFs combine earlier outputs (MixtureDef)
     mixture: Optional[MixtureDef] = None
+    # a learner that begins late: no update before this step (its weights stay as built, its traces 0), the first
+    # on the transition start_step -> start_step + 1; e.g. real GVFs that start from an adviser that joined a bank
+    # late (transfer.sim2real.growth).  0: from the start
+    start_step: int = 0
 
 
 def _horizon(h):
@@ -237,6 +241,10 @@ class Topology:
             self._check_policies(li, L)
             self._check_prior(li, L)
             self._check_mixture(li, L)
+            if not (isinstance(L.start_step, (int, np.integer)) and L.start_step >= 0) or \
+                    (L.start_step and L.mixture is not None):
+                raise TopologyError(f"topology: layer '{L.name}': start_step must be an int >= 0 on a learning layer, "
+                                    f"got {L.start_step!r}")
         self.names = [g.name for g in self.gvfs]
 
     # -- construction -----------------------------------------------------------------------------------------
@@ -418,6 +426,8 @@ class Topology:
                     d["mixture"]["awake_from"] = [int(a) for a in L.mixture.awake_from]
             else:
                 d["features"] = self.specs[i].describe()
+                if L.start_step:  # only then: the descriptions of layers that learn from the start stay as they were
+                    d["start_step"] = int(L.start_step)
             if self.off_policy(i):  # only then: the descriptions (cache keys) of on-policy layers stay as they were
                 d["rho"] = [self.gvfs[j].rho for j in self.layer_gvfs[i]]
             out.append(d)
@@ -599,7 +609,9 @@ class OnlineRun:
         # layers learned a chunk at a time (see the class docstring); _chunk[li] = (first step, end, Y of the chunk)
         self._stream = [streams and type(h) is Horde and self._rows[li] is not None and self._cum_rows[li] is not None
                         and self._rho_cols[li] is None and not topo.layers[li].prior
+                        and not topo.layers[li].start_step
                         for li, h in enumerate(hordes)]
+        self._start = [int(L.start_step) for L in topo.layers]
         self._chunk = [None] * len(topo.layers)
         self._x = [None] * len(topo.layers)
         self.y = np.zeros(len(topo.names))
@@ -680,7 +692,7 @@ class OnlineRun:
                 x = self._steppers[li].step(np.array([y[k] if is_gvf else self._value(values, k)
                                                       for is_gvf, k in self._inputs[li]], dtype=np.float64))
             pr = self._prior[li]
-            if self.t > 0 and not self._frozen[li]:
+            if self.t > self._start[li] and not self._frozen[li]:  # a late learner: from start_step on
                 c = self._cumulant(li, values, y)
                 rho = self._rho(li, values)  # rho_t of the transition t-1 -> t (row t's action), per GVF
                 if pr is not None:

@@ -148,6 +148,19 @@ def test_a_bank_that_does_not_cover_the_scene_grows_the_right_member_causally(co
     np.testing.assert_allclose(res.predictions[:join][:, bank], res.predictions[:join][:, adv0], rtol=0, atol=1e-12)
     steps, W = res.mixture_weights["bank"]
     assert W[steps >= join][-1, 1, 0] > 0.9  # the grown member leads at the end
+    # the real GVFs: those that had the bank as their prior keep it (exactly the bank arm without growth, at every
+    # step); the scored ones are those until the join, then their combination with the GVFs that start there
+    ctrl_topo, ctrl_hordes, ctrl_real = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
+    ctrl = ctrl_topo.run(table, hordes=ctrl_hordes).predictions
+    ccol = {n: i for i, n in enumerate(ctrl_topo.names)}
+    withbank = [col[f"withbank_{n}"] for n in ctrl_real]
+    np.testing.assert_allclose(res.predictions[:, withbank], ctrl[:, [ccol[n] for n in ctrl_real]], rtol=0,
+                               atol=1e-10)
+    scored = [col[n] for n in ctrl_real]
+    np.testing.assert_allclose(res.predictions[:join][:, scored], ctrl[:join][:, [ccol[n] for n in ctrl_real]],
+                               rtol=0, atol=1e-10)
+    grown_gvfs = [col[f"withgrown0_{n}"] for n in ctrl_real]
+    np.testing.assert_allclose(res.predictions[join][grown_gvfs], res.predictions[join][bank], rtol=0, atol=1e-12)
 
     # causality: the stream after the fit's end replaced by another scene's
     fit_at = int(np.searchsorted(t, m["fit_at_s"]))

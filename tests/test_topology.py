@@ -251,3 +251,21 @@ def test_a_mixture_member_that_joins_late_is_wired_as_hedge_with_its_awake_steps
         Topology(lay + [LayerDef("m", groups=[GroupDef("m", "s3", [4])],
                                  mixture=MixtureDef(members=[["a_4"], ["b_4"]], awake_from=[5, 150]))],
                  recorded=list(RANGES), signal_ranges=RANGES)
+
+
+def test_a_layer_that_starts_late_learns_from_its_start_step_as_a_fresh_learner_would():
+    """LayerDef.start_step = 120: before it the layer predicts with its initial weights (0) and does not learn; from
+    it on, it is exactly a fresh learner run on the stream from step 120 (the same features and cumulants)."""
+    table = _pulses(400)
+    feats = FeaturesDef([FeatureSignal("s1", tiles=1)], tilings=1)
+    late = Topology([LayerDef("a", feats, [GroupDef("a", "s3", [4])], start_step=120)], recorded=list(RANGES),
+                    signal_ranges=RANGES)
+    fresh = Topology([LayerDef("a", feats, [GroupDef("a", "s3", [4])])], recorded=list(RANGES), signal_ranges=RANGES)
+    Y = late.run(table).predictions
+    Y0 = fresh.run({k: v[120:] for k, v in table.items()}).predictions
+    np.testing.assert_array_equal(Y[:121], 0.0)
+    np.testing.assert_allclose(Y[120:], Y0, rtol=0, atol=1e-12)
+    assert late.describe()[0]["start_step"] == 120 and "start_step" not in fresh.describe()[0]
+    with pytest.raises(TopologyError, match="layer 'a': start_step"):
+        Topology([LayerDef("a", feats, [GroupDef("a", "s3", [4])], start_step=-1)], recorded=list(RANGES),
+                 signal_ranges=RANGES)

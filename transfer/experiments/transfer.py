@@ -182,7 +182,8 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
         ids = adviser_ids(advisers, plan.uris)
         if ids:
             run.set_tags({"advisers": ",".join(ids)[:5000]})
-        weight_files = _log_mixtures(run, learned, advisers, dt, out_dir, metrics, path.stem, cfg.plot.enabled)
+        weight_files = _log_mixtures(run, learned, topo, advisers, dt, out_dir, metrics, path.stem,
+                                     cfg.plot.enabled)
         files = write_outputs(cfg, out_dir, topo, table, learned, metrics, details, run.run_id, tracker.uri,
                               extra_summary={"advisers": ids}) + weight_files
         log_results(run, metrics, details, files)
@@ -193,24 +194,27 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
     return metrics
 
 
-def _log_mixtures(run, learned, advisers, dt: float, out_dir: Path, metrics: dict, log_name: str,
+def _log_mixtures(run, learned, topo, advisers, dt: float, out_dir: Path, metrics: dict, log_name: str,
                   plot: bool = True) -> list:
     """The weights of the arm's online combinations over time: MLflow curves (``bank/weight/<i>``,
     ``safe/weight/<i>``), the bank's settle time and top hypothesis, and a figure each (``plot``: ``plot.enabled``)."""
 
     files = []
+    named = {"scratch": "from scratch", "withbank": "with the bank"}
     for layer, (steps, W) in learned.result.mixture_weights.items():
-        if not len(steps):
+        if not len(steps) or layer == "bankold":  # a grown bank's combination before it grew: the weights of "bank"
             continue
         prefix = "bank" if layer == "bank" else "safe"
+        members = next(L.mixture.members for L in topo.layers if L.name == layer)
         labels = [a.meta.get("hypothesis", f"adviser {i}") for i, a in enumerate(advisers)] if prefix == "bank" \
-            else ["from scratch", "with the bank"]
+            else [named.get(m[0].split("_")[0], "with the grown bank" if m[0].startswith("withgrown") else m[0])
+                  for m in members]
         run.log_points(weight_points(f"{prefix}/weight", steps, W))
         if prefix == "bank":
             m, tags = bank_summary(steps, W, labels, dt)
             metrics.update(m)
             run.set_tags(tags)
-        else:
+        elif labels[0] == "from scratch":
             metrics["safe/final_weight_scratch"] = float(W[-1, 0, 0])
         if plot:
             files.append(plot_weights(Path(out_dir) / f"{prefix}_weights.png", steps * dt, W, labels,

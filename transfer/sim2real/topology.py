@@ -102,6 +102,10 @@ def _bank_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict,
                        mixture=_mixture(bank.combine, [[f"adv{i}_{b}" for b in base] for i in range(n)],
                                         awake_from=awake_from))]
     prior = [f"bank_{b}" for b in base]
+    # the members that joined on this stream: advisers (not empty slots) awake from a step > 0, in joining order
+    joins = [int(a) for a in (awake_from or [])[:len(advisers)] if a > 0]
+    if joins and not bank_only:  # the bank grew: the real GVFs that read it as a prior are not switched mid-stream
+        return _grown_topology(inputs, columns, ranges, advisers, bank, awake_from, slots, joins, base, groups)
     if not bank_only and arm.scratch_member:
         layers += [LayerDef("withbank", copy.deepcopy(inputs.features), question_groups(questions, "withbank_"),
                             prior=prior),
@@ -115,10 +119,57 @@ def _bank_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict,
                     feature_defaults=inputs.feature_defaults)
     hordes = topo.build_hordes()
     h = hordes[0]
+    _load_advisers(arm, hordes[0], advisers, slots)
+    real_names = [g.name for g in topo.gvfs if g.layer == len(layers) - 1]
+    return ArmTopology(topo, hordes, real_names)
+
+
+def _load_advisers(arm, h, advisers: list, slots: int) -> None:
+    """The frozen advisers' weights into the advisers layer ``h``, and 0 for the slots of members still to come."""
     stacked = np.concatenate([a.weights for a in advisers] + [np.zeros_like(advisers[0].weights)] * int(slots), axis=0)
     gammas = np.concatenate([a.gammas for a in advisers] + [advisers[0].gammas] * int(slots))
     if stacked.shape != (h.n_gvf, h.n_features) or not np.allclose(h.gamma, gammas):
         raise ValueError(f"adviser={arm.name}: the bank's advisers do not answer the questions' GVFs")
     h.weights = stacked
+
+
+def _grown_topology(inputs, columns, ranges, advisers, bank, awake_from, slots, joins, base, groups) -> ArmTopology:
+    """A bank that grew on this stream (``transfer.sim2real.growth``): the real GVFs that had learned on the bank's
+    prediction as a prior keep that prior (``bankold_``: the combination of the advisers it had before growing), and
+    at each step a member joined, real GVFs begin that take the grown bank (``bank_``) as their prior
+    (``withgrown<k>_``, ``LayerDef.start_step``: they start from its advice, with nothing learned yet); the scored
+    GVFs combine them, a member joining late each (``bank.safe``'s combination; for ``safe`` beside learning from
+    scratch, with prior ``scratch_prior`` on scratch and ``1 - scratch_prior`` on each of the others before
+    normalising).  Switching the prior of GVFs that have learned a correction to it would throw that correction at
+    the new advice."""
+    arm, questions = inputs.arm, inputs.questions
+    n0 = len(advisers) - len(joins)  # the bank before it grew (the joined advisers are last, in joining order)
+    layers = [LayerDef("advisers", advisers[0].features_def(), groups, alpha=0.0, lam=0.0),
+              LayerDef("bankold", groups=question_groups(questions, "bankold_"),
+                       mixture=_mixture(bank.combine, [[f"adv{i}_{b}" for b in base] for i in range(n0)])),
+              LayerDef("bank", groups=question_groups(questions, "bank_"),
+                       mixture=_mixture(bank.combine, [[f"adv{i}_{b}" for b in base] for i in
+                                                       range(len(advisers) + int(slots))], awake_from=awake_from)),
+              LayerDef("withbank", copy.deepcopy(inputs.features), question_groups(questions, "withbank_"),
+                       prior=[f"bankold_{b}" for b in base])]
+    members, awake, prior = [[f"withbank_{b}" for b in base]], [0], [1.0 - bank.scratch_prior]
+    for k, step in enumerate(joins):
+        layers.append(LayerDef(f"withgrown{k}", copy.deepcopy(inputs.features),
+                               question_groups(questions, f"withgrown{k}_"), prior=[f"bank_{b}" for b in base],
+                               start_step=int(step)))
+        members.append([f"withgrown{k}_{b}" for b in base])
+        awake.append(int(step))
+        prior.append(1.0 - bank.scratch_prior)
+    if arm.scratch_member:
+        layers.append(LayerDef("scratch", copy.deepcopy(inputs.features), question_groups(questions, "scratch_")))
+        members, awake, prior = [[f"scratch_{b}" for b in base]] + members, [0] + awake, [bank.scratch_prior] + prior
+    else:
+        prior = None  # the bank arm: uniform over the real GVFs with the bank before and after it grew
+    layers.append(LayerDef("real", groups=question_groups(questions),
+                           mixture=_mixture(bank.safe, members, prior=prior, awake_from=awake)))
+    topo = Topology(layers, recorded=list(columns), signal_ranges=ranges, learner=inputs.learner,
+                    feature_defaults=inputs.feature_defaults)
+    hordes = topo.build_hordes()
+    _load_advisers(arm, hordes[0], advisers, slots)
     real_names = [g.name for g in topo.gvfs if g.layer == len(layers) - 1]
     return ArmTopology(topo, hordes, real_names)
