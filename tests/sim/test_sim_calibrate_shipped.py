@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import pytest
+from real_data import CLEMSON, needs_real_logs
 from test_sim_calibrate import FAST, TRUTH, _base_node, _params, _synthetic_log
 
 from irobot.provenance import source_fingerprint
@@ -83,3 +84,57 @@ def test_ship_needs_the_code_that_made_an_old_calibration(tmp_path):
     assert json.loads(out.read_text())["code"]["fingerprint"] == cache.calibration_code()
     with pytest.raises(FileNotFoundError, match="no cached calibration"):
         cache.ship(tmp_path, "missing", tmp_path / "out")
+
+
+@needs_real_logs
+def test_the_shipped_loo_calibrations_are_the_ones_the_documented_pipeline_asks_for(tmp_path, monkeypatch):
+    """conf/calibrations/ holds the converged leave-one-log-out calibration of the five real logs
+    (benchmarks/results/calibration_loo/run.sh): with its settings, each fold's key is a shipped file, so
+    transfer.calibration.mode=loo takes it instead of searching for an hour (the search and the re-scoring are
+    replaced by failures / the recorded scores here: this checks the keys, the re-scoring is tested above)."""
+    from hydra import compose, initialize_config_dir
+
+    import transfer.config  # noqa: F401  (registers the schema)
+    from transfer.config import adviser_plan
+    from transfer.sim2real.calibration.plan import calibrate_sim
+
+    def no_search(*a, **k):
+        raise AssertionError("searched: the shipped calibration was not found under the pipeline's key")
+
+    monkeypatch.setattr(cache, "calibrate", no_search)
+    monkeypatch.setattr(cache, "calibration_code", lambda root=None: "this code")  # not the maker's: re-scored
+    monkeypatch.setattr(cache, "evaluate_on", lambda node, logs, obj, **k: _RECORDED["per_log"])
+    logs = sorted(CLEMSON.glob("LightBump_*.txt"))
+    pool = "[" + ",".join(str(p) for p in logs) + "]"
+    conf = Path(cache.__file__).resolve().parents[3] / "conf"
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[
+            "experiment=lightbump_transfer", "adviser=bank", "real=clemson_lightbump", f"paths.root={tmp_path}",
+            "transfer.calibration.mode=loo", f"transfer.calibration.logs={pool}",
+            "transfer.calibration.objective=prediction", "transfer.calibration.session_s=90",
+            "transfer.calibration.budget=650", "transfer.calibration.seed=0",
+            "transfer.calibration.converge={tol:0.002,patience:5}"])
+    plan = adviser_plan(cfg)
+    shipped = {p.name for p in (conf / "calibrations").glob("calib-*.json")}
+    keys = set()
+    for held in logs:
+        _RECORDED["per_log"] = None
+        key = _fold_key(plan, held, conf / "calibrations")
+        _, record = calibrate_sim(plan.sim, plan.calibration, exclude=[held])
+        assert record.key == key and f"calib-{key}.json" in shipped, (held.name, key)
+        keys.add(key)
+    assert len(keys) == 5 and shipped == {f"calib-{k}.json" for k in keys}
+
+
+_RECORDED = {"per_log": None}
+
+
+def _fold_key(plan, held: Path, shipped_dir: Path) -> str:
+    """The shipped file whose calibration logs are the pool without ``held`` (by name), and its recorded scores
+    for the re-scoring stand-in."""
+    for f in shipped_dir.glob("calib-*.json"):
+        doc = json.loads(f.read_text())
+        if held.name not in doc["result"]["per_log_final"]:
+            _RECORDED["per_log"] = {n: {"total": v} for n, v in doc["result"]["per_log_final"].items()}
+            return doc["key"]
+    raise AssertionError(f"no shipped calibration leaves out {held.name}")
