@@ -205,6 +205,7 @@ def grow_bank(inputs, plan, advisers: list, table: dict, log_table: pd.DataFrame
     N0, K = len(advisers), int(G.max_new)
     awake = [0] * N0 + [never] * K
     node, _ = calibrate_sim(plan.sim, plan.calibration, exclude)  # the robot the bank's advisers were trained in
+
     def scene(h):  # what a hypothesis makes of the node: two that make the same scene are one
         return json.dumps(apply_hypothesis(node, h, [], plan.bank.named)[0], sort_keys=True, default=str)
 

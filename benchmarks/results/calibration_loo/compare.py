@@ -2,7 +2,8 @@
 the held-out log: zero-shot NRMSE of the bank's advice (``adviser/zero_shot_nrmse``) and AUC ratio against learning
 from scratch at the same step size (``auc_nrmse_mean`` / none's), per log; written as a markdown table.
 
-    python benchmarks/results/calibration_loo/compare.py --store runs/c25/mlflow.db --out benchmarks/results/calibration_loo/bank.md
+    python benchmarks/results/calibration_loo/compare.py --store runs/c25/mlflow.db \
+        --out benchmarks/results/calibration_loo/bank.md
 """
 from __future__ import annotations
 

@@ -32,8 +32,9 @@ def main(argv=None) -> None:
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, r in folds.items():
         g = r["generation_best"]
-        ax.plot(range(len(g)), g, marker="o", ms=3, label=f"held out {name.removeprefix('LightBump_').removesuffix('.txt')}"
-                f" ({r['generations']} gen., {'converged' if r['converged'] else 'budget'})")
+        short = name.removeprefix("LightBump_").removesuffix(".txt")
+        ax.plot(range(len(g)), g, marker="o", ms=3, label=f"held out {short} ({r['generations']} gen., "
+                f"{'converged' if r['converged'] else 'budget'})")
     conv = next(iter(folds.values()))["converge"]
     ax.set_xlabel("CMA-ES generation (0: the nominal robot)")
     ax.set_ylabel("best objective so far (prediction, 90-s proxy)")
