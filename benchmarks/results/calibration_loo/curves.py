@@ -27,8 +27,10 @@ def main(argv=None) -> None:
     store = json.loads(a.store.read_text())
     cache = Path(store["settings"]["cache_dir"])
     folds = {}
+    shipped = Path(__file__).resolve().parents[3] / "conf" / "calibrations"  # when the run's cache is gone
     for name, c in store["calibrations"].items():
-        folds[name] = json.loads((cache / f"calib-{c['key']}.json").read_text())["result"]
+        f = cache / f"calib-{c['key']}.json"
+        folds[name] = json.loads((f if f.is_file() else shipped / f.name).read_text())["result"]
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, r in folds.items():
         g = r["generation_best"]
