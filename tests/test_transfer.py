@@ -160,10 +160,10 @@ def test_transfer_calibration_passes_the_search_settings_through(compose, tmp_pa
                              f"transfer.calibration.logs={pool}", "transfer.calibration.converge={tol:0.1,patience:0}"))
 
 
-def test_transfer_calibration_session_s_sets_the_prediction_objectives_session(compose):
+def test_transfer_calibration_session_s_sets_the_prediction_objectives_session(compose, tmp_path):
     """transfer.calibration.session_s is the prediction objective's session (null: transfer.sim_duration_s), and a
-    session of 0 s is refused before anything runs."""
-    logs = sorted(CLEMSON.glob("LightBump_*.txt"))[:2]
+    session of 0 s is refused before anything runs (resolving the plan reads no log)."""
+    logs = [tmp_path / "a.txt", tmp_path / "b.txt"]
     pool = "[" + ",".join(str(p) for p in logs) + "]"
     base = ("experiment=lightbump_transfer", "adviser=frozen", "transfer.calibration.mode=loo",
             f"transfer.calibration.logs={pool}", "transfer.calibration.objective=prediction", "transfer.sim_duration_s=77")
