@@ -214,6 +214,7 @@ class Hedge:
         self._P = np.zeros((H, n))
         self._W = np.ones((H, n))  # off-policy: W_{s,k}, the product of the ratios since step s (exactly 1 on-policy)
         self._A = np.ones((H, self.N), dtype=bool)  # the members awake at each step of the window
+        self._last_asleep = -1  # the last step at which a member was asleep (-1: none yet; then nothing is masked)
         if control_variate is not None:  # the estimates V_s of each step, and each member's control-variate sums
             self._V = np.zeros((H, self.N, n))
             self._Q = np.zeros((H, self.N, n))
@@ -259,17 +260,19 @@ class Hedge:
         Y_t = np.asarray(Y_t, dtype=np.float64)
         if Y_t.shape != (self.N, self.n):
             raise ValueError(f"Hedge.step: member predictions must have shape ({self.N}, {self.n}), got {Y_t.shape}")
-        if awake_t is None:
-            awake = np.ones(self.N, dtype=bool)
-        else:
+        everyone = True
+        if awake_t is not None:
             awake = np.asarray(awake_t)
             if awake.shape != (self.N,) or awake.dtype != bool or not awake.any():
                 raise ValueError(f"Hedge.step: awake_t must be {self.N} booleans with at least one True, got "
                                  f"{awake_t!r}")
-            if not awake.all():  # an asleep member's row is not read: zero it, so no NaN or stale value leaks in
+            everyone = bool(awake.all())
+            if not everyone:  # an asleep member's row is not read: zero it, so no NaN or stale value leaks in
                 Y_t = np.where(awake[:, None], Y_t, 0.0)
         self.t += 1
         t = self.t
+        if not everyone:
+            self._last_asleep = t
         if t > 0:
             c = np.asarray(c_t, dtype=np.float64).reshape(-1)
             if c.shape != (self.n,):
@@ -292,7 +295,7 @@ class Hedge:
         self._eta = self._rate()
         self._logw = self._log_weights(self._eta)  # this step's weights, also AdaHedge's for the targets completing now
         w = np.exp(self._logw)
-        if not awake.all():  # the combination is over the awake members, their weights renormalised
+        if not everyone:  # the combination is over the awake members, their weights renormalised
             wa = np.where(awake[:, None], w, 0.0)
             w = wa / wa.sum(axis=0, keepdims=True)
         self.weights = w
@@ -305,7 +308,7 @@ class Hedge:
         self._Y[slot] = Y_t
         self._P[slot] = 0.0
         self._W[slot] = 1.0
-        self._A[slot] = awake
+        self._A[slot] = True if everyone else awake
         if self.control_variate is not None:
             self._V[slot] = V_t
             self._Q[slot] = 0.0
@@ -329,8 +332,9 @@ class Hedge:
         self.n_targets[j] += 1
         loss = (self._Y[slots, :, j].T - G) ** 2 / self.scale[None, j]  # (N, len(j))
         inc = np.zeros((self.N, self.n_pools))
-        asleep = ~self._A[slots]  # (len(j), N): the members asleep at each target's step s
-        if not asleep.any():
+        # the members asleep at each target's step s, (len(j), N): looked up only if someone slept since the oldest s
+        asleep = ~self._A[slots] if self._last_asleep >= int(s[j].min()) else None
+        if asleep is None or not asleep.any():
             np.add.at(inc, (slice(None), self.pools[j]), loss)
         else:  # specialists: a member asleep at s is charged the Hedge loss of those awake at s (module docstring)
             w = np.exp(self._logw)[:, self.pools[j]]  # (N, len(j)): the current weights of each target's pool

@@ -39,14 +39,14 @@ def _read_all(master: int) -> bytes:
 
 def test_a_write_that_succeeds_slowly_is_not_a_timeout(pty_link, monkeypatch):
     """The write's own syscall returns after the timeout (a thread that waited that long for the GIL or the CPU):
-    every byte was taken, so the command is sent and logged, and the peer reads it."""
+    every byte was taken, so the command is sent and logged, and the peer reads it.  (pyserial's own write, which
+    the link was built on with the same timeout, raises here: its deadline has passed when the write returns.)"""
     link, master = pty_link
-    monkeypatch.setattr(link_mod, "WRITE_TIMEOUT_S", 0.1)
     real_write = os.write
 
     def slow_write(fd, data):
         n = real_write(fd, data)
-        time.sleep(0.3)  # three timeouts pass after the bytes went
+        time.sleep(link_mod.WRITE_TIMEOUT_S + 0.2)  # the timeout passes after the bytes went
         return n
 
     monkeypatch.setattr(os, "write", slow_write)

@@ -171,9 +171,7 @@ def _real_stage(cfg, inputs, plan, log_table, table, ranges, path: Path, tracker
         metrics.update({"real/dt_s": dt, "real/steps": float(len(t)), "real/n_advisers": float(len(advisers))})
         if grown is not None:
             metrics.update(grown.metrics())
-            run.set_tags({"grown": "; ".join(f"{m['hypothesis']} (joined "
-                                             f"{'never' if m['joined_s'] is None else format(m['joined_s'], '.1f') + ' s'})"
-                                             for m in grown.members) or "none"})
+            run.set_tags({"grown": grown.tag()})
         n_js = int(round(T.jumpstart_s / dt))
         metrics.update(jumpstart(details, learned, topo, n_js))
         adv = advice(topo, learned.Y, real_names, advisers, table)

@@ -179,6 +179,12 @@ class Grown:
     awake_from: list = field(default_factory=list)  # per member of the bank (advisers, then slots): its first step
     slots: int = 0  # slots left empty (no trigger, or a member that would be ready after the log)
 
+    def tag(self) -> str:
+        """What grew, as text: ``wall walls.*.distance=0.43 (joined 19.6 s)``, ``; ``-separated, or ``none``."""
+        return "; ".join(f"{m['hypothesis']} (joined "
+                         f"{'never' if m['joined_s'] is None else format(m['joined_s'], '.1f') + ' s'})"
+                         for m in self.members) or "none"
+
     def metrics(self) -> dict:
         out = {"grow/n_new": float(len([m for m in self.members if m.get("joined_s") is not None]))}
         for k, m in enumerate(self.members):

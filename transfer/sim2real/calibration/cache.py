@@ -194,18 +194,18 @@ def calibrated(sim_node: dict, real_paths: Sequence[Path | str], mapping: dict |
     key = calibration_key(hashes, prm, budget, seed, sim_node, obj, extra)
     path = Path(cache_dir) / f"calib-{key}.json"
     robot, scene = split_params(prm)
-    with locked(path):
-        def reproduce(doc: dict) -> dict:  # the shipped robot's score on each log, with this code
-            fitted = robot_node(sim_node, robot, [doc["fitted"][p.path] for p in robot], scene, doc["scene_fit"])
-            st = doc["result"]["settings"]
-            res = evaluate_on(fitted, read_logs(paths, mapping=mapping, max_s=max_s), obj, sim_seed=st["sim_seed"],
-                              max_lag=st.get("max_lag_steps"), scene_params=scene, scene_search=search)
-            return {n: float(r["total"]) for n, r in res.items()}
+    def node_of(doc: dict) -> dict:  # sim_node with a cached calibration's robot
+        return robot_node(sim_node, robot, [doc["fitted"][p.path] for p in robot], scene, doc["scene_fit"])
 
+    def reproduce(doc: dict) -> dict:  # a shipped calibration's score on each log, with this code
+        st = doc["result"]["settings"]
+        res = evaluate_on(node_of(doc), read_logs(paths, mapping=mapping, max_s=max_s), obj, sim_seed=st["sim_seed"],
+                          max_lag=st.get("max_lag_steps"), scene_params=scene, scene_search=search)
+        return {n: float(r["total"]) for n, r in res.items()}
+
+    with locked(path):
         if path.exists() or _shipped(shipped_dir, key, path, reproduce) is not None:
-            doc = json.loads(path.read_text())
-            return robot_node(sim_node, robot, [doc["fitted"][p.path] for p in robot], scene,
-                              doc["scene_fit"]), key, True
+            return node_of(json.loads(path.read_text())), key, True
         logs = read_logs(paths, mapping=mapping, max_s=max_s)
         ckpt = checkpoint_path(cache_dir, key)
         result = calibrate(sim_node, logs, prm, obj, budget, seed, n_jobs=n_jobs, popsize=popsize, sigma0=sigma0,
