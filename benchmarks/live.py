@@ -55,7 +55,7 @@ def bench(cfg, setup, data: bytes, read_size: int) -> dict:
     from transfer.live.learner import LiveLearner
     from transfer.live.parser import StreamParser
 
-    topo, hordes, _, _ = setup
+    topo, hordes = setup[0], setup[1]
     learner = LiveLearner(topo, copy.deepcopy(hordes), cfg.transfer.questions, cfg.transfer.features, 0.015)
     learner.warm_up()
     parser = StreamParser()

@@ -710,6 +710,62 @@ class OnlineRun:
         self.y = y
         return y
 
+    # ----------------------------------------------------------------- changes while the stream plays (live)
+    def _layer(self, name: str) -> int:
+        for li, L in enumerate(self.topology.layers):
+            if L.name == name:
+                return li
+        raise TopologyError(f"topology: no layer '{name}' (layers: {[L.name for L in self.topology.layers]})")
+
+    def _future(self, step: int, what: str) -> int:
+        step = int(step)
+        if step <= self.t:
+            raise TopologyError(f"topology: {what} from step {step}: steps up to {self.t} have run (only a later "
+                                f"step can be changed: the run stays causal and equal to one built with it)")
+        return step
+
+    def wake(self, layer: str, member: int, step: int) -> None:
+        """Member ``member`` of the mixture ``layer`` takes part from ``step`` on (``MixtureDef.awake_from``: a member
+        that joins late), ``step`` later than every step run so far: the run is then exactly the run of a topology
+        built with that ``awake_from``, since a member asleep until ``step`` was asleep in both."""
+        li = self._layer(layer)
+        af = self._awake_from[li]
+        if af is None:
+            raise TopologyError(f"topology: layer '{layer}' is not a mixture with awake_from (MixtureDef.awake_from)")
+        if not 0 <= int(member) < len(af):
+            raise TopologyError(f"topology: layer '{layer}' has {len(af)} members, not member {member}")
+        if af[member] <= self.t:
+            raise TopologyError(f"topology: layer '{layer}' member {member} is awake since step {af[member]}")
+        af[member] = self._future(step, f"waking member {member} of '{layer}'")
+
+    def start(self, layer: str, step: int) -> None:
+        """The learning ``layer`` learns from ``step`` on (``LayerDef.start_step``: a learner that begins late; its
+        first update on the transition step -> step + 1), ``step`` later than every step run so far and the layer
+        not learning yet: then exactly the run of a topology built with that ``start_step``."""
+        li = self._layer(layer)
+        if self._mixing[li] or self._frozen[li]:
+            raise TopologyError(f"topology: layer '{layer}' does not learn (a mixture or frozen)")
+        if self._start[li] < self.t:
+            raise TopologyError(f"topology: layer '{layer}' learns since step {self._start[li]}")
+        self._start[li] = self._future(step, f"starting layer '{layer}'")
+
+    def set_weights(self, layer: str, rows, weights: np.ndarray) -> None:
+        """The weights of GVFs ``rows`` (indices within ``layer``) of a frozen layer (alpha = 0: what it predicts
+        from the next step on), e.g. an adviser trained while the stream plays for a member asleep until now."""
+        li = self._layer(layer)
+        if not self._frozen[li]:
+            raise TopologyError(f"topology: layer '{layer}' learns: its weights are its own (set_weights is for a "
+                                f"frozen layer)")
+        h = self.hordes[li]
+        rows = np.asarray(rows, dtype=np.intp)
+        W = np.asarray(weights, dtype=np.float64)
+        if W.shape != (len(rows), h.n_features):
+            raise TopologyError(f"topology: layer '{layer}': weights of shape {W.shape} for {len(rows)} GVFs of "
+                                f"{h.n_features} features")
+        theta = h.weights  # a fresh array (the learner keeps its weights per group)
+        theta[rows] = W
+        h.weights = theta
+
     def _cumulant(self, li: int, values, y: np.ndarray) -> np.ndarray:
         """c_t of layer ``li``'s GVFs: the recorded row, or per GVF its target's value (an earlier layer's output in
         ``y`` or a sample's signal)."""

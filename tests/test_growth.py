@@ -95,13 +95,13 @@ def far_wall_log(tmp_path_factory):
     return out
 
 
-def _grow_setup(compose, tmp_path, log, *extra):
+def _grow_setup(compose, tmp_path, log, *extra, arm="bank"):
     from transfer.config import adviser_plan, transfer_inputs
     from transfer.experiments.transfer import load_real
     from transfer.infra.tracking import Tracker
     from transfer.sim2real import obtain_advisers, question_table
 
-    cfg = compose("experiment=lightbump_transfer", "adviser=bank", "real=shipped", f"real.path={log}",
+    cfg = compose("experiment=lightbump_transfer", f"adviser={arm}", "real=shipped", f"real.path={log}",
                   "sim/domain=nominal", "progress=false", f"paths.root={tmp_path}", "transfer.sim_duration_s=20",
                   "adviser.bank.scenes={arena.walls.*.distance:[0.15]}", "adviser.bank.arenas=[wall]",
                   "adviser.bank.also=[]", "adviser.bank.grow.enabled=true", "adviser.bank.grow.window_s=3",
@@ -177,6 +177,96 @@ def test_a_bank_that_does_not_cover_the_scene_grows_the_right_member_causally(co
     topo2, hordes2, _ = arm_topology(inputs, list(changed), ranges, adv2, plan.bank, grown2.awake_from, grown2.slots)
     res2 = topo2.run(changed, hordes=hordes2)
     np.testing.assert_allclose(res2.predictions[:fit_at + 1], res.predictions[:fit_at + 1], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("arm", ["bank", "safe"])
+def test_a_live_bank_joined_while_the_stream_plays_is_the_offline_grown_topology(compose, tmp_path, far_wall_log, arm):
+    """arm_topology(..., pending=1) with Pending.join at step J while the stream plays step by step gives, step for
+    step, what the offline topology of the bank that grew with its member awake from J gives (Topology.run): every
+    GVF, except the empty slot's own outputs before J (0 live; the member's, asleep, offline)."""
+    from transfer.sim2real.topology import arm_topology
+
+    inputs, plan, log_table, table, ranges, advisers, tracker = _grow_setup(compose, tmp_path, far_wall_log, arm=arm)
+    T, J = len(log_table), 700
+    member = advisers[0].__class__(**{**vars(advisers[0]), "weights": advisers[0].weights * 0.5 + 0.01})
+    off = arm_topology(inputs, list(table), ranges, advisers + [member], plan.bank, [0, J], 0)
+    ref = off.topology.run(table, hordes=off.hordes).predictions
+    live = arm_topology(inputs, list(table), ranges, advisers, plan.bank, pending=1)
+    assert live.topology.names == off.topology.names and live.pending.slots == 1
+    run = live.topology.online(live.hordes)
+    signals = live.topology.used_signals()
+    Y = []
+    for t in range(T):
+        if t == J:
+            assert live.pending.join(run, member, J) == 0
+        Y.append(run.step({k: table[k][t] for k in signals}))
+    Y = np.asarray(Y)
+    col = {n: i for i, n in enumerate(off.topology.names)}
+    slot = [col[n] for n in col if n.startswith("adv1_")]
+    rest = [j for j in range(len(col)) if j not in slot]
+    np.testing.assert_allclose(Y[:, rest], ref[:, rest], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(Y[J:, slot], ref[J:, slot], rtol=0, atol=1e-10)
+    scored = [col[n] for n in off.real_names]
+    assert np.abs(Y[J + 1:, scored] - Y[J + 1:, [col[f"withbank_{n}"] for n in off.real_names]]).max() > 1e-6
+    with pytest.raises(ValueError, match="every slot of the bank"):
+        live.pending.join(run, member, T + 5)
+
+
+def test_live_growth_fed_chunk_by_chunk_triggers_fits_and_joins_as_the_offline_growth(compose, tmp_path,
+                                                                                   far_wall_log):
+    """transfer.live.growth.LiveGrowth fed the stream in chunks of random sizes (as the live learner learns them):
+    its E_t is the offline one computed on the whole stream (bank_explained of the bank with its slot asleep), the
+    trigger and the fit's end are the offline rule's, the worker process fits 0.42 m, and the member joins at the
+    first step learned after its result; the predictions are then those of the offline topology with that join."""
+    from transfer.live.growth import LiveGrowth
+    from transfer.sim2real.growth import bank_explained, trigger_step
+    from transfer.sim2real.topology import arm_topology
+
+    inputs, plan, log_table, table, ranges, advisers, tracker = _grow_setup(compose, tmp_path, far_wall_log)
+    G, T, dt = plan.bank.grow, len(log_table), 0.015
+    ref_bank = arm_topology(inputs, list(table), ranges, advisers, plan.bank, [0, T + 1], slots=1, bank_only=True)
+    res = ref_bank.topology.run(table, hordes=ref_bank.hordes)
+    bcol = [i for i, n in enumerate(ref_bank.topology.names) if n.startswith("bank_")]
+    gv = {g.name: g for g in ref_bank.topology.gvfs}
+    c = np.stack([table[gv[ref_bank.topology.names[j]].target] for j in bcol], axis=1)
+    E_ref = bank_explained(res.predictions[:, bcol], c, ref_bank.hordes[1], int(round(G.window_s / dt)))
+    t_star = trigger_step(E_ref, int(round(G.min_s / dt)), G.explained)
+    fit_at = max(t_star, int(round(G.fit_min_s / dt)))
+
+    live = arm_topology(inputs, list(table), ranges, advisers, plan.bank, pending=1)
+    run = live.topology.online(live.hordes)
+    signals = live.topology.used_signals()
+    growth = LiveGrowth(inputs, plan, live.topology, run, live.pending, dt)
+    try:
+        growth.warm_up()
+        rng = np.random.default_rng(7)
+        t, Y, join, waited = 0, [], None, False
+        while t < T:
+            n = min(int(rng.integers(1, 300)), T - t)
+            Yc = np.asarray([run.step({k: table[k][i] for k in signals}) for i in range(t, t + n)])
+            growth.after(log_table.iloc[t:t + n], {k: v[t:t + n] for k, v in table.items()}, Yc, run)
+            Y.append(Yc)
+            t += n
+            if waited and join is None:  # the chunk after the result came: it joins at the next step learned
+                join = t
+            if growth.job is not None:  # the worker's result before the next chunk is learned
+                growth.job[0].wait(timeout=300)
+                waited = True
+    finally:
+        growth.close()
+    Y = np.concatenate(Y)
+    (m,) = growth.members
+    assert m["join_step"] == join and growth.pending.joined == [join]
+    E = growth.explained()
+    np.testing.assert_allclose(E[:join], E_ref[:join], rtol=0, atol=1e-9, equal_nan=True)
+    assert (m["trigger_s"], m["fit_at_s"]) == (t_star * dt, fit_at * dt) and join > fit_at
+    assert m["hypothesis"].endswith("walls.*.distance=0.42") and m["fit_candidates"] == 2, m
+    off = arm_topology(inputs, list(table), ranges, advisers + growth.advisers, plan.bank, [0, join], 0)
+    ref = off.topology.run(table, hordes=off.hordes).predictions
+    col = {n: i for i, n in enumerate(off.topology.names)}
+    rest = [j for n, j in col.items() if not n.startswith("adv1_")]
+    np.testing.assert_allclose(Y[:, rest], ref[:, rest], rtol=0, atol=1e-10)
+    assert growth.metrics()["grow/n_new"] == 1.0 and growth.summary()["join_steps"] == [join]
 
 
 def test_a_bank_that_covers_the_scene_does_not_grow(compose, tmp_path, far_wall_log):

@@ -253,6 +253,62 @@ def test_a_mixture_member_that_joins_late_is_wired_as_hedge_with_its_awake_steps
                  recorded=list(RANGES), signal_ranges=RANGES)
 
 
+def test_members_woken_and_layers_started_while_the_stream_plays_equal_a_topology_built_with_those_steps():
+    """OnlineRun.wake / start / set_weights (a live bank that grows): a frozen member whose weights are set at step
+    149 and woken at 150, and a layer started at 150, while the run plays step by step, give exactly what
+    ``Topology.run`` gives (its chunked path) for the topology built with awake_from [0, 150], start_step 150 and the
+    weights from the start; a change of a step already run is refused, naming the layer."""
+    from gvf.topology import MixtureDef
+
+    NEVER = 2 ** 62
+    table = _pulses(400)
+    f1 = FeaturesDef([FeatureSignal("s1", tiles=1)], tilings=1)
+
+    def layers(wake, start):
+        return [LayerDef("a", f1, [GroupDef("a", "s3", [4])]),
+                LayerDef("f", FeaturesDef([FeatureSignal("s2", tiles=2)], tilings=1), [GroupDef("f", "s3", [4])],
+                         alpha=0.0, lam=0.0),
+                LayerDef("m", groups=[GroupDef("m", "s3", [4])],
+                         mixture=MixtureDef(members=[["a_4"], ["f_4"]], eta=3.0, awake_from=[0, wake])),
+                LayerDef("c", f1, [GroupDef("c", "s3", [4])], prior=["m_4"], start_step=start)]
+
+    built = Topology(layers(150, 150), recorded=list(RANGES), signal_ranges=RANGES)
+    hb = built.build_hordes()
+    W = np.arange(1.0, 1.0 + hb[1].n_features)[None, :] / 10.0
+    hb[1].weights = W.copy()
+    ref = built.run(table, hordes=hb).predictions
+
+    live = Topology(layers(NEVER, NEVER), recorded=list(RANGES), signal_ranges=RANGES)
+    run = live.online(live.build_hordes())
+    Y = []
+    for t in range(400):
+        if t == 150:  # after step 149 ran: from the next step on
+            run.set_weights("f", [0], W)
+            run.wake("m", 1, 150)
+            run.start("c", 150)
+        Y.append(run.step({k: v[t] for k, v in table.items()}))
+    Y = np.asarray(Y)
+    col = {n: i for i, n in enumerate(live.names)}
+    others = [j for n, j in col.items() if n != "f_4"]
+    np.testing.assert_allclose(Y[:, others], ref[:, others], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(Y[150:, col["f_4"]], ref[150:, col["f_4"]], rtol=0, atol=1e-12)
+    assert np.abs(Y[150:, col["m_4"]] - Y[150:, col["a_4"]]).max() > 1e-3  # the woken member counts
+    with pytest.raises(TopologyError, match="layer 'm' member 1 is awake since step 150"):
+        run.wake("m", 1, 500)
+    late = Topology(layers(NEVER, NEVER), recorded=list(RANGES), signal_ranges=RANGES)
+    run2 = late.online(late.build_hordes())
+    for t in range(10):
+        run2.step({k: v[t] for k, v in table.items()})
+    with pytest.raises(TopologyError, match="steps up to 9 have run"):
+        run2.wake("m", 1, 9)
+    with pytest.raises(TopologyError, match="layer 'c' learns since step 150"):
+        run.start("c", 500)
+    with pytest.raises(TopologyError, match="layer 'a' learns"):
+        run.set_weights("a", [0], W[:, :run.hordes[0].n_features])
+    with pytest.raises(TopologyError, match="no layer 'x'"):
+        run.wake("x", 0, 500)
+
+
 def test_a_layer_that_starts_late_learns_from_its_start_step_as_a_fresh_learner_would():
     """LayerDef.start_step = 120: before it the layer predicts with its initial weights (0) and does not learn; from
     it on, it is exactly a fresh learner run on the stream from step 120 (the same features and cumulants)."""

@@ -97,6 +97,11 @@ def finish(cfg, session, link: RobotLink, out: Path) -> None:
         saved.append(preds)
     if attempt("save the config", lambda: cfg_path.write_text(OmegaConf.to_yaml(cfg, resolve=True))):
         saved.append(cfg_path)
+    growth = getattr(session, "growth", None)
+    if growth is not None and growth.advisers:
+        grown = []
+        if attempt("save the grown members", lambda: grown.extend(growth.save(out))):
+            saved.extend(grown)
     closed = hasattr(session.learner, "loop")
     if closed:
 
@@ -136,6 +141,8 @@ def finish(cfg, session, link: RobotLink, out: Path) -> None:
         session.summary["control"] = {"reflex": str(OmegaConf.select(cfg, "reflex.name", default="none")),
                                       "decisions": str(saved[-1]) if saved and saved[-1].name.endswith(
                                           ".decisions.csv") else None, **session.learner.stats()}
+    if growth is not None:  # a bank that grows: what grew, when, and what it cost
+        session.summary["grow"] = growth.summary()
     run = session.run
     try:
         session.sender.close()
@@ -147,9 +154,16 @@ def finish(cfg, session, link: RobotLink, out: Path) -> None:
         for k, v in session.summary.get("control", {}).items():
             if isinstance(v, (int, float)) and not isinstance(v, bool):
                 final[f"control/{k}"] = float(v)
+        if growth is not None:
+            final.update(growth.metrics())
+            run.set_tags({"grown": "; ".join(f"{m['hypothesis']} (joined {m['joined_s']:.1f} s)"
+                                             for m in growth.members) or "none"})
         run.log_metrics(final)
         for p in (out, session.capture.sidecar, *saved):
-            run.log_artifact(p)
+            if Path(p).is_dir():  # a grown member's adviser folder
+                run.log_artifacts(p, f"grown/{Path(p).name}")
+            else:
+                run.log_artifact(p)
         run.set_tags({"last_commands": "; ".join(link.last_commands)})  # stop_reason: by _run, once it is final
     except Exception as e:  # tracking trouble must not cost the capture: it is saved; say so
         problems.append(f"MLflow: could not log the live session ({type(e).__name__}: {e})")

@@ -36,6 +36,7 @@ class LiveLearner:
         self.learn_s = 0.0
         self.max_step_s = 0.0
         self.slow_steps = 0  # steps longer than the stream period
+        self.last_table: dict = {}
 
     def warm_up(self) -> None:
         """Run two steps on a copy of the learners, so that the first frames do not wait for the kernels' compilation
@@ -54,6 +55,7 @@ class LiveLearner:
         if len(frames) == 0:
             return np.zeros((0, len(self.names)))
         table, _ = question_table(frames, self.questions, self.features, source)
+        self.last_table = table  # the chunk's learning table (a bank that grows reads its cumulants)
         cols = [np.asarray(table[n], dtype=np.float64).tolist() for n in self.signals]
         out = np.empty((len(frames), len(self.names)))
         done = 0

@@ -69,6 +69,7 @@ from transfer.live.capture import CaptureWriter
 from transfer.live.config import LiveSettings, live_settings
 from transfer.live.control import ControlLearner, decisions_path
 from transfer.live.ending import SessionEnd, ending, finish, join_reader, predictions_path
+from transfer.live.growth import LiveGrowth, growth_packets, grows
 from transfer.live.learner import LiveLearner
 from transfer.live.link import LinkError, RobotLink
 from transfer.live.parser import StreamParser
@@ -76,6 +77,7 @@ from transfer.live.reader import StreamReader, hazard_packets
 from transfer.live.signals import SessionSignals
 from transfer.live.telemetry import MetricsSender
 from transfer.sim2real import arm_topology, obtain_advisers
+from transfer.sim2real.arms import get_arm
 from transfer.sim2real.questions import signal_sources
 
 log = logging.getLogger(__name__)
@@ -106,6 +108,8 @@ def stream_packets(cfg, drive: bool) -> list[int]:
         ids.add(f.packet)
     if drive:
         ids |= set(SAFETY_PACKETS)
+    if get_arm(cfg.adviser.arm).bank and OmegaConf.select(cfg, "adviser.bank.grow.enabled", default=False):
+        ids |= growth_packets()  # the scene fit of a bank that grows reads the light bumps and the encoders
     return sorted(ids)
 
 
@@ -159,8 +163,11 @@ def learning_setup(cfg, tracker):
     tags = {"setting": inputs.setting, "arm": inputs.arm.name, "seed": str(cfg.seed), "sim_domain": plan.sim_domain,
             "experiment": cfg.experiment.name}
     advisers, _ = obtain_advisers(inputs, plan, tracker, tags)
+    if grows(inputs, plan):  # a bank that grows: its members to come asleep, joined by transfer.live.growth
+        arm = arm_topology(inputs, columns, ranges, advisers, plan.bank, pending=plan.bank.grow.max_new)
+        return arm.topology, arm.hordes, arm.real_names, advisers, (inputs, plan, arm.pending)
     topo, hordes, real_names = arm_topology(inputs, columns, ranges, advisers, plan.bank)
-    return topo, hordes, real_names, advisers
+    return topo, hordes, real_names, advisers, None
 
 
 class SessionLoop:
@@ -193,6 +200,7 @@ class SessionLoop:
         self._warned_slow = False
         self._told_draining = False
         self.isatty = sys.stderr.isatty()
+        self.growth: LiveGrowth | None = None  # a bank that grows (adviser.bank.grow.enabled)
 
     @property
     def t_stream(self) -> float:
@@ -263,7 +271,9 @@ class SessionLoop:
                 read_at = np.concatenate([np.full(c.n_frames, getattr(c, "read_at", np.nan)) for c in chunks])
                 self.learner.learn(frames, read_at=read_at)
             else:
-                self.learner.learn(frames)
+                Y = self.learner.learn(frames)
+                if self.growth is not None:  # the trigger, the worker's result, a member's join (between chunks)
+                    self.growth.after(frames, self.learner.last_table, Y, self.learner.online)
         except Exception as e:
             self.fail(e)
         finally:  # the points of every step learned, those of a chunk cut short by an error included
@@ -339,7 +349,7 @@ def run_session(cfg) -> SessionEnd:
         try:
             link = RobotLink(s.port, baud, robot=robot)  # first: a wrong port fails before any training
             tracker = tracker_from(OmegaConf.to_object(cfg.tracking), s.experiment)
-            topo, hordes, real_names, advisers = learning_setup(cfg, tracker)
+            topo, hordes, real_names, advisers, grow = learning_setup(cfg, tracker)
             headline = [n for n in s.headline if n in topo.names] or real_names[:3]
             out = s.out
             out.parent.mkdir(parents=True, exist_ok=True)
@@ -347,6 +357,12 @@ def run_session(cfg) -> SessionEnd:
                 LiveLearner(topo, hordes, cfg.transfer.questions, cfg.transfer.features, STREAM_PERIOD_S)
             learner.warm_up()
             session = SessionLoop(s, link, learner, headline, schedule)
+            if grow is not None:
+                if closed:
+                    raise ValueError("adviser.bank.grow: a bank that grows is for the prediction experiments; the "
+                                     "closed loop (behaviour=wander) does not grow its bank")
+                session.growth = LiveGrowth(grow[0], grow[1], topo, learner.online, grow[2], STREAM_PERIOD_S)
+                session.growth.warm_up()  # the worker process and its imports, before the robot is driven
             arm = s.arm
             tags = {"stage": "live", "arm": arm, "setting": s.setting, "seed": str(s.seed),
                     "experiment": s.experiment, "port": s.port, "robot": robot, "capture": str(out),
@@ -380,6 +396,8 @@ def run_session(cfg) -> SessionEnd:
                 if not link.stopped and link.sent:  # only if the reader could not (it always tries)
                     link.safe_stop()
                 link.close()
+            if session is not None and session.growth is not None:
+                session.growth.close()  # its worker process; a member still in the making is dropped
     summary = session.summary if session is not None else {}
     end.summary = {**summary, "reason": end.reason, "status": end.status, "exit_code": end.exit_code,
                    "signals": [list(x) for x in sig.received],

@@ -59,8 +59,8 @@ from transfer.sim2real.training import train_adviser
 
 log = logging.getLogger(__name__)
 
-__all__ = ["completed_targets", "explained_online", "trigger_step", "fit_scene", "train_grown", "Grown",
-           "grow_bank"]
+__all__ = ["completed_targets", "explained_online", "bank_explained", "trigger_step", "fit_scene", "scene_key",
+           "train_grown", "grow_member", "Grown", "grow_bank"]
 
 
 def completed_targets(y: np.ndarray, c: np.ndarray, gamma, b, h) -> np.ndarray:
@@ -171,6 +171,32 @@ def train_grown(inputs, plan, node: dict, hyp: dict, member: int, tracker, tags:
     return adviser, seconds
 
 
+def bank_explained(y: np.ndarray, c: np.ndarray, hedge, window: int) -> np.ndarray:
+    """:func:`explained_online` of the bank's combination ``y`` (T, n) on its cumulants ``c`` (T, n), with the
+    combining ``hedge``'s own discounts, horizons and ranges (``gvf.mixture.Hedge``)."""
+    return explained_online(y, c, hedge.gamma, hedge.b, hedge.h, window, width=np.sqrt(hedge.scale))
+
+
+def scene_key(node: dict, hyp: dict, named: dict) -> str:
+    """What a hypothesis makes of the simulator ``node``, as text: two hypotheses that make the same scene are one."""
+    return json.dumps(apply_hypothesis(node, hyp, [], named)[0], sort_keys=True, default=str)
+
+
+def grow_member(inputs, plan, node: dict, candidates: list[dict], stream: pd.DataFrame, member: int, tracker,
+                tags: dict | None = None) -> dict:
+    """One new member: the scene fitted to ``stream`` among ``candidates`` (:func:`fit_scene`), then an adviser
+    trained in it (:func:`train_grown`); ``{"hypothesis", "fit_score", "fit_candidates", "fit_wall_s",
+    "train_wall_s", "adviser"}`` (the wall times measured here).  The offline growth and the live one
+    (``transfer.live.growth``, in a process of its own) both make a member with this."""
+    t0 = time.perf_counter()
+    ranked = fit_scene(node, candidates, plan.bank.named, stream, seed=plan.seed)
+    fit_wall = time.perf_counter() - t0
+    score, best = ranked[0]
+    adviser, train_wall = train_grown(inputs, plan, node, best, member, tracker, tags)
+    return {"hypothesis": hypothesis_label(best), "scene": best, "fit_score": score,
+            "fit_candidates": len(candidates), "fit_wall_s": fit_wall, "train_wall_s": train_wall, "adviser": adviser}
+
+
 @dataclass
 class Grown:
     """What a growing bank did on one log: per new member, when it was triggered, fitted and joined."""
@@ -212,10 +238,7 @@ def grow_bank(inputs, plan, advisers: list, table: dict, log_table: pd.DataFrame
     awake = [0] * N0 + [never] * K
     node, _ = calibrate_sim(plan.sim, plan.calibration, exclude)  # the robot the bank's advisers were trained in
 
-    def scene(h):  # what a hypothesis makes of the node: two that make the same scene are one
-        return json.dumps(apply_hypothesis(node, h, [], plan.bank.named)[0], sort_keys=True, default=str)
-
-    have = {scene(h) for h in plan.bank.hypotheses}
+    have = {scene_key(node, h, plan.bank.named) for h in plan.bank.hypotheses}
     new, members = [], []
     start = 0
     for k in range(K):
@@ -226,35 +249,30 @@ def grow_bank(inputs, plan, advisers: list, table: dict, log_table: pd.DataFrame
         y = res.predictions[:, [col[n] for n in names]]
         gv = {g.name: g for g in topo.gvfs}
         c = np.stack([np.asarray(table[gv[n].target], dtype=float) for n in names], axis=1)
-        hedge = hordes[1]
-        E = explained_online(y, c, hedge.gamma, hedge.b, hedge.h, max(1, int(round(G.window_s / dt))),
-                             width=np.sqrt(hedge.scale))
+        E = bank_explained(y, c, hordes[1], max(1, int(round(G.window_s / dt))))
         t_star = trigger_step(E, max(int(round(G.min_s / dt)), start), G.explained)
         if t_star is None:
             break
         fit_at = min(T - 1, max(t_star, int(round(G.fit_min_s / dt))))
-        cands = [h for h in G.candidates if scene(h) not in have]
-        t0 = time.perf_counter()
-        ranked = fit_scene(node, cands, plan.bank.named, log_table.iloc[:fit_at + 1], seed=plan.seed)
-        fit_wall = time.perf_counter() - t0
-        score, best = ranked[0]
-        adviser, train_wall = train_grown(inputs, plan, node, best, N0 + k, tracker, tags)
-        latency = fit_wall + train_wall if G.latency_s is None else float(G.latency_s)
+        cands = [h for h in G.candidates if scene_key(node, h, plan.bank.named) not in have]
+        made = grow_member(inputs, plan, node, cands, log_table.iloc[:fit_at + 1], N0 + k, tracker, tags)
+        adviser = made.pop("adviser")
+        best = made.pop("scene")
+        latency = made["fit_wall_s"] + made["train_wall_s"] if G.latency_s is None else float(G.latency_s)
         ready = int(np.searchsorted(t, t[fit_at] + latency))
-        m = {"hypothesis": hypothesis_label(best), "trigger_s": float(t[t_star] - t[0]),
-             "explained_at_trigger": float(E[t_star]), "fit_at_s": float(t[fit_at] - t[0]), "fit_wall_s": fit_wall,
-             "fit_score": score, "fit_candidates": len(cands), "train_wall_s": train_wall, "latency_s": latency,
+        m = {**made, "trigger_s": float(t[t_star] - t[0]), "explained_at_trigger": float(E[t_star]),
+             "fit_at_s": float(t[fit_at] - t[0]), "latency_s": latency,
              "joined_s": float(t[ready] - t[0]) if ready < T else None}
         members.append(m)
         log.info("grow: member %d (%s) triggered at %.1f s (explained %.2f), fitted on %.1f s of the stream in "
                  "%.1f s, trained in %.1f s: %s", k, m["hypothesis"], m["trigger_s"], m["explained_at_trigger"],
-                 m["fit_at_s"], fit_wall, train_wall,
+                 m["fit_at_s"], m["fit_wall_s"], m["train_wall_s"],
                  f"joins at {m['joined_s']:.1f} s" if ready < T else "ready after the log ends")
         if ready >= T:
             break
         awake[N0 + k] = ready
         new.append(adviser)
-        have.add(scene(best))
+        have.add(scene_key(node, best, plan.bank.named))
         start = ready
     slots = K - len(new)
     return advisers + new, Grown(members=members, awake_from=awake[:N0 + len(new)] + [never] * slots, slots=slots)

@@ -4,8 +4,8 @@ prediction as a prior), as the arm (``transfer.sim2real.arms``) says."""
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
-from typing import Sequence
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -13,7 +13,42 @@ from gvf.topology import FeatureSignal, LayerDef, MixtureDef, Topology, gvf_name
 from transfer.sim2real.inputs import TransferInputs
 from transfer.sim2real.questions import question_groups
 
-__all__ = ["ArmTopology", "arm_topology"]
+__all__ = ["ArmTopology", "arm_topology", "Pending", "NEVER"]
+
+
+#: the step of a member that has not joined (yet): later than any stream
+NEVER = 2 ** 62
+
+
+@dataclass
+class Pending:
+    """The members a live bank may still grow (``arm_topology(..., pending=K)``): slot k is bank member ``n0 + k``
+    (GVF rows ``(n0 + k) * per_member ...`` of the ``advisers`` layer, weights 0 until it joins), its real GVFs the
+    layer ``withgrown<k>``, and member ``real_offset + k`` of the scored combination ``real``; all asleep (step
+    :data:`NEVER`) until :meth:`join`."""
+
+    n0: int
+    slots: int
+    per_member: int
+    real_offset: int
+    joined: list = field(default_factory=list)  # the step each slot joined at, in order
+
+    def join(self, online, adviser, step: int) -> int:
+        """The next slot's member ``adviser`` joins the bank at ``step`` (later than every step ``online`` has run):
+        its weights, its bank member awake, its real GVFs learning and their member of the scored combination
+        awake, all from ``step`` -- the run is then that of the topology built offline with these join steps
+        (:func:`_grown_topology`, tested); returns the slot."""
+        k = len(self.joined)
+        if k >= self.slots:
+            raise ValueError(f"grow: every slot of the bank ({self.slots}) has joined")
+        step = int(step)
+        rows = np.arange((self.n0 + k) * self.per_member, (self.n0 + k + 1) * self.per_member)
+        online.set_weights("advisers", rows, adviser.weights)
+        online.wake("bank", self.n0 + k, step)
+        online.start(f"withgrown{k}", step)
+        online.wake("real", self.real_offset + k, step)
+        self.joined.append(step)
+        return k
 
 
 @dataclass
@@ -21,6 +56,7 @@ class ArmTopology:
     topology: Topology
     hordes: list  # one learner per layer, weights set (frozen advisers, warm start)
     real_names: list  # the real GVFs (the last layer), the ones scored
+    pending: Optional[Pending] = None  # a live bank that may grow: its slots (arm_topology(..., pending=K))
 
     def __iter__(self):  # topo, hordes, real_names = arm_topology(...)
         return iter((self.topology, self.hordes, self.real_names))
@@ -28,18 +64,26 @@ class ArmTopology:
 
 def arm_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict, advisers: list,
                  bank=None, awake_from: Sequence[int] | None = None, slots: int = 0,
-                 bank_only: bool = False) -> ArmTopology:
+                 bank_only: bool = False, pending: int = 0) -> ArmTopology:
     """Layers for a real log with the learning-table ``columns`` and their ``ranges``; the learners, weights set.
     ``bank`` (a :class:`transfer.sim2real.bank.BankPlan`): how the bank arms combine (needed for them).  A bank that
     grows (:mod:`transfer.sim2real.growth`): ``slots`` more members after the advisers, not yet trained (their
     weights 0), and ``awake_from`` the first step of each member (the advisers' and the slots'); ``bank_only``: the
-    advisers and their combination only, no real GVFs (what the growth's trigger reads)."""
+    advisers and their combination only, no real GVFs (what the growth's trigger reads).  ``pending``: a bank that
+    may grow while a live stream plays, when is not known yet -- the topology of a bank that grew, with ``pending``
+    slots asleep from the start (the members, their real GVFs and their place in the scored combination), to be
+    joined by :meth:`Pending.join` (``ArmTopology.pending``)."""
     if inputs.arm.bank:
         if bank is None:
             raise ValueError(f"adviser={inputs.arm.name}: the bank's combination settings are needed (adviser.bank)")
+        if pending:
+            if awake_from is not None or slots or bank_only:
+                raise ValueError("arm_topology: pending slots (a live bank) come without awake_from, slots and "
+                                 "bank_only")
+            return _live_grown_topology(inputs, columns, ranges, advisers, bank, int(pending))
         return _bank_topology(inputs, columns, ranges, advisers, bank, awake_from, slots, bank_only)
-    if awake_from is not None or slots or bank_only:
-        raise ValueError(f"adviser={inputs.arm.name}: awake_from, slots and bank_only are for the bank arms")
+    if awake_from is not None or slots or bank_only or pending:
+        raise ValueError(f"adviser={inputs.arm.name}: awake_from, slots, bank_only and pending are for the bank arms")
     arm, questions = inputs.arm, inputs.questions
     fed = advisers if arm.feeds_outputs else []
     layers = []
@@ -105,7 +149,8 @@ def _bank_topology(inputs: TransferInputs, columns: Sequence[str], ranges: dict,
     # the members that joined on this stream: advisers (not empty slots) awake from a step > 0, in joining order
     joins = [int(a) for a in (awake_from or [])[:len(advisers)] if a > 0]
     if joins and not bank_only:  # the bank grew: the real GVFs that read it as a prior are not switched mid-stream
-        return _grown_topology(inputs, columns, ranges, advisers, bank, awake_from, slots, joins, base, groups)
+        return _grown_topology(inputs, columns, ranges, advisers, bank, awake_from, slots, joins, base, groups,
+                               len(advisers) - len(joins))
     if not bank_only and arm.scratch_member:
         layers += [LayerDef("withbank", copy.deepcopy(inputs.features), question_groups(questions, "withbank_"),
                             prior=prior),
@@ -133,7 +178,23 @@ def _load_advisers(arm, h, advisers: list, slots: int) -> None:
     h.weights = stacked
 
 
-def _grown_topology(inputs, columns, ranges, advisers, bank, awake_from, slots, joins, base, groups) -> ArmTopology:
+def _live_grown_topology(inputs, columns, ranges, advisers, bank, pending: int) -> ArmTopology:
+    """:func:`_grown_topology` for a live stream: ``pending`` members that have not joined (asleep at
+    :data:`NEVER`), with their ``withgrown<k>`` GVFs; ``ArmTopology.pending`` joins them."""
+    for adv in advisers:
+        adv.check_signals(list(columns), "the live stream")
+    base = [gvf_name(q.name, s) for q in inputs.questions for s in q.timescales]
+    n0 = len(advisers)
+    groups = [g for i in range(n0 + pending) for g in question_groups(inputs.questions, f"adv{i}_")]
+    out = _grown_topology(inputs, columns, ranges, advisers, bank, [0] * n0 + [NEVER] * pending, pending,
+                          [NEVER] * pending, base, groups, n0)
+    out.pending = Pending(n0=n0, slots=pending, per_member=len(base),
+                          real_offset=2 if inputs.arm.scratch_member else 1)
+    return out
+
+
+def _grown_topology(inputs, columns, ranges, advisers, bank, awake_from, slots, joins, base, groups,
+                    n0: int) -> ArmTopology:
     """A bank that grew on this stream (``transfer.sim2real.growth``): the real GVFs that had learned on the bank's
     prediction as a prior keep that prior (``bankold_``: the combination of the advisers it had before growing), and
     at each step a member joined, real GVFs begin that take the grown bank (``bank_``) as their prior
@@ -142,8 +203,7 @@ def _grown_topology(inputs, columns, ranges, advisers, bank, awake_from, slots, 
     scratch, with prior ``scratch_prior`` on scratch and ``1 - scratch_prior`` on each of the others before
     normalising).  Switching the prior of GVFs that have learned a correction to it would throw that correction at
     the new advice."""
-    arm, questions = inputs.arm, inputs.questions
-    n0 = len(advisers) - len(joins)  # the bank before it grew (the joined advisers are last, in joining order)
+    arm, questions = inputs.arm, inputs.questions  # n0: the bank before it grew (the joined advisers come last)
     layers = [LayerDef("advisers", advisers[0].features_def(), groups, alpha=0.0, lam=0.0),
               LayerDef("bankold", groups=question_groups(questions, "bankold_"),
                        mixture=_mixture(bank.combine, [[f"adv{i}_{b}" for b in base] for i in range(n0)])),
