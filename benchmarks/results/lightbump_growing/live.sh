@@ -11,6 +11,8 @@
 # the learner, so the latency is what it costs here.  Then every capture is replayed offline (transfer.app
 # real=oi_stream) with the same settings, none / safe with growth at the same threshold, in sweeps g25-live-<thr>:
 # the offline growth's trigger and join on the same stream, and the AUC ratios.  live_compare.py tabulates.
+# 09:50, after 4 sessions: the replays now pass each session's seed (it seeds the advisers' simulated sessions too, so
+# with seed 0 the replay's bank was not the session's); the sessions already recorded are kept (not re-run).
 set -e
 cd "${WORKTREE:-.}"
 P=${PYTHON:-.venv/bin/python}
@@ -36,6 +38,7 @@ date
 for thr in 0.25 0.75; do
   for s in "${SCENES[@]}"; do
     IFS='|' read -r name scene beh seed <<< "$s"
+    [ -f $R/live/$name-$thr.oi.summary.json ] && continue  # recorded already (a restart)
     $P -m sim.serve robot=create2 domain=reality realtime=true seed=$seed $scene > $R/live/$name-$thr.serve.txt 2>&1 &
     SPID=$!
     for i in $(seq 50); do grep -q "^port: " $R/live/$name-$thr.serve.txt && break; sleep 0.2; done
@@ -46,9 +49,12 @@ for thr in 0.25 0.75; do
     grep -E "grow|stopped|ended|reason" $R/live/$name-$thr.live.txt | tail -4
   done
   date
-  $P -m transfer.app -m $O real=oi_stream real.path=$(ls $R/live/*-$thr.oi | paste -sd, -) adviser=none,safe \
-     adviser.bank.grow.enabled=true adviser.bank.grow.explained=$thr progress=false plot.enabled=false \
-     transfer.sweep=g25-live-$thr hydra/launcher=joblib hydra.launcher.n_jobs=2 > $R/replay-$thr.log 2>&1
+  for s in "${SCENES[@]}"; do  # the session's seed: its advisers' too (the same bank offline)
+    IFS='|' read -r name scene beh seed <<< "$s"
+    $P -m transfer.app -m $O real=oi_stream real.path=$R/live/$name-$thr.oi seed=$seed adviser=none,safe \
+       adviser.bank.grow.enabled=true adviser.bank.grow.explained=$thr progress=false plot.enabled=false \
+       transfer.sweep=g25-live-$thr hydra/launcher=joblib hydra.launcher.n_jobs=2 >> $R/replay-$thr.log 2>&1
+  done
   $P -m transfer.report g25-live-$thr --tracking-uri sqlite:///$R/mlflow.db --out $R/reports --no-log 2>&1 | tail -12
   date
 done
