@@ -13,6 +13,7 @@
 # the offline growth's trigger and join on the same stream, and the AUC ratios.  live_compare.py tabulates.
 # 09:50, after 4 sessions: the replays now pass each session's seed (it seeds the advisers' simulated sessions too, so
 # with seed 0 the replay's bank was not the session's); the sessions already recorded are kept (not re-run).
+# 10:01: a replay that fails (a session the safety stop ended at frame 0) no longer ends the script.
 set -e
 cd "${WORKTREE:-.}"
 P=${PYTHON:-.venv/bin/python}
@@ -53,7 +54,8 @@ for thr in 0.25 0.75; do
     IFS='|' read -r name scene beh seed <<< "$s"
     $P -m transfer.app -m $O real=oi_stream real.path=$R/live/$name-$thr.oi seed=$seed adviser=none,safe \
        adviser.bank.grow.enabled=true adviser.bank.grow.explained=$thr progress=false plot.enabled=false \
-       transfer.sweep=g25-live-$thr hydra/launcher=joblib hydra.launcher.n_jobs=2 >> $R/replay-$thr.log 2>&1
+       transfer.sweep=g25-live-$thr hydra/launcher=joblib hydra.launcher.n_jobs=2 >> $R/replay-$thr.log 2>&1 || \
+       echo "$name-$thr: no replay (a session stopped at its first frames has too few to learn on)"
   done
   $P -m transfer.report g25-live-$thr --tracking-uri sqlite:///$R/mlflow.db --out $R/reports --no-log 2>&1 | tail -12
   date
