@@ -148,6 +148,7 @@ bench: install
 	$(PY) benchmarks/gtd.py --json runs/bench_gtd.json
 	$(PY) benchmarks/sim.py --json runs/bench_sim.json
 	$(PY) benchmarks/live.py --json runs/bench_live.json
+	$(PY) benchmarks/live_growth.py --json runs/bench_live_growth.json
 	$(PY) benchmarks/mixture.py --json runs/bench_mixture.json
 	$(PY) benchmarks/sweep.py --json runs/bench_sweep.json
 

@@ -76,6 +76,29 @@ def bench(cfg, setup, data: bytes, read_size: int) -> dict:
             "max_step_ms": round(learner.max_step_s * 1e3, 2), "steps_over_15ms": learner.slow_steps}
 
 
+def gc_pause(repeats: int = 3) -> dict:
+    """The longest pause of a full garbage collection in this process (the live set-up imported and built), before
+    and after ``gc.freeze()`` (what ``transfer.live.session`` does before the stream): best of ``repeats``, ms."""
+    import gc
+
+    def best():
+        out = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            gc.collect()
+            out.append((time.perf_counter() - t0) * 1e3)
+        return round(min(out), 3)
+
+    objects = len(gc.get_objects())
+    before = best()
+    gc.freeze()
+    try:
+        after = best()
+    finally:
+        gc.unfreeze()
+    return {"objects": objects, "full_collection_ms": before, "after_freeze_ms": after}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, help="write the results here")
@@ -94,10 +117,14 @@ def main(argv=None) -> int:
         print(f"  reads of {r['read_bytes']:5d} B: {r['frames_per_s']:8.1f} frames/s ({r['x_robot_rate']:5.1f}x the "
               f"robot's {ROBOT_HZ:.1f} Hz; CPU {r['frames_per_s_cpu']:.1f}/s), learning {r['learn_us_per_step']:.0f} "
               f"us/step, slowest step {r['max_step_ms']:.2f} ms, {r['steps_over_15ms']} over 15 ms")
+    g = gc_pause()
+    print(f"  a full garbage collection over the set-up's {g['objects']} objects holds every thread (the reader's "
+          f"safety stop too) {g['full_collection_ms']:.1f} ms; after gc.freeze() (the session does it before the "
+          f"stream) {g['after_freeze_ms']:.3f} ms")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"arm": args.arm, "log": args.log, "robot_hz": ROBOT_HZ, "results": results},
-                                        indent=2))
+        args.json.write_text(json.dumps({"arm": args.arm, "log": args.log, "robot_hz": ROBOT_HZ, "results": results,
+                                         "gc": g}, indent=2))
     return 0
 
 

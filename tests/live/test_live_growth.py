@@ -11,6 +11,7 @@ import pandas as pd
 from live_helpers import ROOT, run_status
 from mlflow.tracking import MlflowClient
 
+from transfer.live.__main__ import message
 from transfer.live.session import predictions_path, run_session
 
 GROW = ["adviser=safe", "adviser.bank.scenes={arena.walls.*.distance:[0.15]}", "adviser.bank.arenas=[wall]",
@@ -44,6 +45,7 @@ def test_a_live_bank_grows_off_the_learners_thread_and_replays_offline_to_the_sa
     assert 2.0 <= m["trigger_s"] <= m["fit_at_s"] < m["joined_s"] < 12.0 and m["fit_at_s"] >= 4.0 - 1e-9, m
     assert m["latency_s"] >= m["fit_wall_s"] + m["train_wall_s"] - 0.5  # joined only once it was made
     assert g["worker_warm_s"] > 0 and not g["in_making"]
+    assert f"the bank grew 1 member: {m['hypothesis']} joined at {m['joined_s']:.1f} s" in message(end)
     # MLflow: the growth's metrics, the member as an artifact
     client = MlflowClient(s["tracking_uri"])
     run = client.get_run(s["mlflow_run_id"])

@@ -200,3 +200,29 @@ def test_an_off_policy_question_without_a_closed_loop_is_refused_before_the_robo
     time.sleep(0.3)
     vc.stop()
     assert vc.commands() == []
+
+
+def test_the_set_up_is_out_of_the_garbage_collectors_reach_while_the_stream_plays(virtual_create, live_cfg,
+                                                                               monkeypatch):
+    """A full collection over a live process's set-up (MLflow, Hydra, pandas, the advisers: ~0.5 M objects) holds
+    every thread for ~0.3 s -- the reader's safety stop too (seen as 0.29-0.37 s learning steps in live sessions).
+    The session freezes them (gc.freeze) before the reader starts, and unfreezes at the end."""
+    import gc
+
+    from transfer.live.reader import StreamReader
+
+    seen = {}
+    start = StreamReader.start
+
+    def spy(self):
+        seen["frozen"] = gc.get_freeze_count()
+        return start(self)
+
+    monkeypatch.setattr(StreamReader, "start", spy)
+    vc = virtual_create("realtime=false")
+    cfg = live_cfg("experiment=lightbump_transfer", "adviser=none", f"port={vc.port}", "duration_s=0.5")
+    end = run_session(cfg)
+    vc.stop()
+    assert end.exit_code == 0, end.reason
+    assert seen["frozen"] > 100_000  # the set-up's objects, not traversed by the collections during the stream
+    assert gc.get_freeze_count() == 0  # unfrozen once the session ended

@@ -32,7 +32,7 @@ def message(end) -> str:
             f"{s['slow_steps']} over the stream period)"
             + (f"; the stop was written {s['hazard_to_stop_ms']:.1f} ms after the hazard frame was read"
                if s.get("hazard_to_stop_ms") is not None else "")
-            + _closed_loop(s.get("control"))
+            + _closed_loop(s.get("control")) + _grown(s.get("grow"))
             + f"; last commands sent: {', '.join(s['last_commands'])}"
             + (f" (problems: {'; '.join(s['problems'])})" if s["problems"] else "")
             + f". Capture {s['capture']} (+ .times.csv), predictions {s['predictions']}; MLflow run "
@@ -49,6 +49,17 @@ def _closed_loop(c) -> str:
     return (f"; {reflex}, {c['bumps']} bump{'s' * (c['bumps'] != 1)} ({rate} per minute)"
             + (f", {c['decisions_late']} decision(s) sent after the next frame (logged as not sent)"
                if c.get("decisions_late") else ""))
+
+
+def _grown(g) -> str:
+    """What a bank that grows did: each member, when it joined and what it cost; or that none was needed."""
+    if g is None:
+        return ""
+    ms = g.get("members") or []
+    what = "; ".join(f"{m['hypothesis']} joined at {m['joined_s']:.1f} s (triggered at {m['trigger_s']:.1f} s, fitted "
+                     f"in {m['fit_wall_s']:.1f} s, trained in {m['train_wall_s']:.1f} s)" for m in ms)
+    return (f"; the bank grew {len(ms)} member{'s' * (len(ms) != 1)}: {what}" if ms else "; the bank did not grow") \
+        + (" (a member still in the making was dropped)" if g.get("in_making") else "")
 
 
 @hydra.main(config_path=str(conf_dir()), config_name="live", version_base="1.3")

@@ -45,6 +45,7 @@ is saved; a deferred SIGTERM still ends the session 143 / KILLED.
 from __future__ import annotations
 
 import datetime as _dt
+import gc
 import json
 import logging
 import math
@@ -417,6 +418,11 @@ def _run(cfg, s: LiveSettings, session: SessionLoop, link: RobotLink, ids, sig: 
     sig.stream(session.on_signal)  # from here on a signal is recorded and handled, never raised
     switch = sys.getswitchinterval()
     sys.setswitchinterval(min(switch, _SWITCH_S))  # the reader gets the interpreter within ~1 ms of its data
+    # the set-up's objects (MLflow, Hydra, pandas, the advisers: ~0.5 M) out of the garbage collector's reach: a full
+    # collection over them holds every thread, the reader's safety stop too, for ~0.3 s (measured); after the freeze
+    # a collection sees only what the stream allocates
+    gc.collect()
+    gc.freeze()
     try:
         reader.start()
         try:
@@ -427,6 +433,7 @@ def _run(cfg, s: LiveSettings, session: SessionLoop, link: RobotLink, ids, sig: 
         reader.join()
     finally:
         sys.setswitchinterval(switch)
+        gc.unfreeze()
     finish(cfg, session, link, out)
     end, error = ending(session, sig)
     session.end = end
