@@ -120,7 +120,7 @@ class LiveGrowth:
         """The chunk just learned: ``frames`` (as decoded), its learning ``table``, its predictions ``Y`` (rows x
         all GVFs); ``online`` the learner's run (``online.t``: the last step learned)."""
         n = len(Y)
-        if n == 0:
+        if n == 0 or len(self.members) >= self.pending.slots:  # every slot joined: nothing more to watch or keep
             return
         first = self.steps
         self.y.append(np.asarray(Y, dtype=np.float64)[:, self.bank])
@@ -205,7 +205,7 @@ class LiveGrowth:
         self.pool.join()
 
     def explained(self) -> np.ndarray:
-        """E_t of every step learned."""
+        """E_t of every step learned until the last slot joined."""
         return np.concatenate(self.E) if self.E else np.zeros(0)
 
     def summary(self) -> dict:

@@ -2,8 +2,8 @@
 
 The rooms of :mod:`transfer.live`: the settings (:func:`transfer.live.config.live_settings`, typed, checked once),
 the link to the robot (:mod:`.link`), the reader thread with the safety stop (:mod:`.reader`), the learners
-(:mod:`.learner`, :mod:`.control`), signals (:mod:`.signals`), metrics to MLflow (:mod:`.telemetry`), and the ending
-and the saving (:mod:`.ending`); this module runs them (:func:`run_session`).
+(:mod:`.learner`, :mod:`.control`), a bank that grows (:mod:`.growth`), signals (:mod:`.signals`), metrics to MLflow
+(:mod:`.telemetry`), and the ending and the saving (:mod:`.ending`); this module runs them (:func:`run_session`).
 
 Set-up: the port (pyserial, baud from the robot; opened first, so that a wrong port fails at once), the advisers
 (cache, training, or ``adviser.uri``, as offline), the real topology of the experiment (``transfer.sim2real.arm_topology``, as
