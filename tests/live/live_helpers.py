@@ -64,8 +64,9 @@ def run_status(end) -> str:
     return MlflowClient(end.summary["tracking_uri"]).get_run(end.summary["mlflow_run_id"]).info.status
 
 
-def replay(cfg, capture: Path) -> tuple[list, np.ndarray]:
-    """The offline real stage's learning on the capture (what `transfer.app real=oi_stream real.path=...` runs)."""
+def replay(cfg, capture: Path, grown=(), join_steps=()) -> tuple[list, np.ndarray]:
+    """The offline real stage's learning on the capture (what `transfer.app real=oi_stream real.path=...` runs); a
+    bank that grew: its ``grown`` members, awake from ``join_steps`` (the offline grown topology)."""
     from omegaconf import OmegaConf
 
     from irobot.logs import load_log
@@ -79,7 +80,8 @@ def replay(cfg, capture: Path) -> tuple[list, np.ndarray]:
     table, ranges = question_table(log_table, inputs.questions, inputs.features, str(capture))
     plan = adviser_plan(cfg)
     advisers, _ = obtain_advisers(inputs, plan, tracker_for(cfg))
-    topo, hordes, _ = arm_topology(inputs, list(table), ranges, advisers, plan.bank)
+    awake = [0] * len(advisers) + [int(j) for j in join_steps] if grown else None
+    topo, hordes, _ = arm_topology(inputs, list(table), ranges, advisers + list(grown), plan.bank, awake)
     return topo.names, topo.run(table, hordes=hordes).predictions
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from live_helpers import ROOT, run_status
+from live_helpers import replay, run_status
 from mlflow.tracking import MlflowClient
 
 from transfer.live.__main__ import message
@@ -24,13 +24,7 @@ GROW = ["adviser=safe", "adviser.bank.scenes={arena.walls.*.distance:[0.15]}", "
 
 def test_a_live_bank_grows_off_the_learners_thread_and_replays_offline_to_the_same_predictions(virtual_create,
                                                                                             live_cfg):
-    from irobot.logs import load_log
-    from omegaconf import OmegaConf
-
     from gvf.advisers import Adviser
-    from transfer.config import adviser_plan, transfer_inputs
-    from transfer.experiments.common import tracker_for
-    from transfer.sim2real import arm_topology, obtain_advisers, question_table
 
     vc = virtual_create("realtime=true", "sim.arena.walls.0.distance=0.42")
     cfg = live_cfg("experiment=lightbump_transfer", *GROW, f"port={vc.port}", "duration_s=12",
@@ -56,19 +50,11 @@ def test_a_live_bank_grows_off_the_learners_thread_and_replays_offline_to_the_sa
     # the offline replay: the capture through the oi_stream mapping, the saved member awake from the live join step
     capture = Path(s["capture"])
     member = Adviser.load(capture.with_name(capture.name + ".grown") / "member0")
-    mapping = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "real" / "oi_stream.yaml"))
-    log_table, _ = load_log(capture, mapping=mapping)
-    inputs = transfer_inputs(cfg)
-    table, ranges = question_table(log_table, inputs.questions, inputs.features, str(capture))
-    plan = adviser_plan(cfg)
-    advisers, _ = obtain_advisers(inputs, plan, tracker_for(cfg))
-    topo, hordes, real = arm_topology(inputs, list(table), ranges, advisers + [member], plan.bank,
-                                      [0, m["join_step"]], 0)
-    Y = topo.run(table, hordes=hordes).predictions
+    names, Y = replay(cfg, capture, [member], [m["join_step"]])
     live = pd.read_parquet(predictions_path(capture))
-    L = live[[f"pred/{n}" for n in topo.names]].to_numpy()
-    slot = [j for j, n in enumerate(topo.names) if n.startswith("adv1_")]  # 0 live before the join: empty
-    rest = [j for j in range(len(topo.names)) if j not in slot]
-    assert L.shape == Y.shape == (s["steps"], len(topo.names))
+    L = live[[f"pred/{n}" for n in names]].to_numpy()
+    slot = [j for j, n in enumerate(names) if n.startswith("adv1_")]  # 0 live before the join: empty
+    rest = [j for j in range(len(names)) if j not in slot]
+    assert L.shape == Y.shape == (s["steps"], len(names))
     np.testing.assert_allclose(L[:, rest], Y[:, rest], rtol=0, atol=1e-9)
     np.testing.assert_allclose(L[m["join_step"]:, slot], Y[m["join_step"]:, slot], rtol=0, atol=1e-9)

@@ -156,8 +156,7 @@ def finish(cfg, session, link: RobotLink, out: Path) -> None:
                 final[f"control/{k}"] = float(v)
         if growth is not None:
             final.update(growth.metrics())
-            run.set_tags({"grown": "; ".join(f"{m['hypothesis']} (joined {m['joined_s']:.1f} s)"
-                                             for m in growth.members) or "none"})
+            run.set_tags({"grown": growth.grown().tag()})
         run.log_metrics(final)
         for p in (out, session.capture.sidecar, *saved):
             if Path(p).is_dir():  # a grown member's adviser folder

@@ -35,7 +35,7 @@ import pandas as pd
 from irobot.logs.schema import FIELDS
 from transfer.sim2real.calibration.objectives.statistics import Objective as Statistics
 from transfer.sim2real.calibration.plan import calibrate_sim
-from transfer.sim2real.growth import bank_explained, grow_member, scene_key
+from transfer.sim2real.growth import Grown, bank_explained, grow_member, scene_key
 from transfer.sim2real.questions import signal_sources
 
 log = logging.getLogger("transfer.live.session")
@@ -208,18 +208,17 @@ class LiveGrowth:
         """E_t of every step learned until the last slot joined."""
         return np.concatenate(self.E) if self.E else np.zeros(0)
 
+    def grown(self) -> Grown:
+        """What grew, as the offline growth reports it (its ``tag`` and ``metrics``)."""
+        return Grown(members=self.members)
+
     def summary(self) -> dict:
-        return {"members": [{k: v for k, v in m.items()} for m in self.members], "slots": self.pending.slots,
+        return {"members": [dict(m) for m in self.members], "slots": self.pending.slots,
                 "in_making": self.job is not None or self.wanted is not None, "worker_warm_s": self.warm_s,
                 "join_steps": [m["join_step"] for m in self.members]}
 
     def metrics(self) -> dict:
-        out = {"grow/n_new": float(len(self.members))}
-        for k, m in enumerate(self.members):
-            for key in ("trigger_s", "fit_at_s", "fit_wall_s", "train_wall_s", "latency_s", "joined_s",
-                        "explained_at_trigger", "fit_score", "wall_s"):
-                out[f"grow/{k}/{key}"] = float(m[key])
-        return out
+        return self.grown().metrics()
 
     def save(self, out: Path) -> list[Path]:
         """Each grown adviser in ``<capture>.grown/member<k>/`` (:meth:`gvf.advisers.Adviser.save`)."""

@@ -215,7 +215,7 @@ class Grown:
         out = {"grow/n_new": float(len([m for m in self.members if m.get("joined_s") is not None]))}
         for k, m in enumerate(self.members):
             for key in ("trigger_s", "fit_at_s", "fit_wall_s", "train_wall_s", "latency_s", "joined_s",
-                        "explained_at_trigger", "fit_score"):
+                        "explained_at_trigger", "fit_score", "wall_s"):  # wall_s: live, submitted -> joined
                 if m.get(key) is not None:
                     out[f"grow/{k}/{key}"] = float(m[key])
         return out
