@@ -7,7 +7,9 @@ A log without ``action`` / ``mu`` (every real log so far, the spin behaviours' s
 questions only; an off-policy question on it is refused, naming the question, its policy and the log.
 
 Derived signals (:data:`DERIVED`) may be used as question targets and feature signals where the log has their
-sources: ``bump`` = 1 when a bumper is closed (``bump_left`` or ``bump_right``), 0 else.  A question with
+sources: ``bump`` = 1 when a bumper is closed (``bump_left`` or ``bump_right``), 0 else; and the log rate of any
+column, ``<column>_dlog<k>`` (:func:`log_rate`): ln((x_t + c) / (x_{t-k} + c)), how fast a reading grows over the
+last k rows, a feature for "how soon" that does not depend on the sensor's gain.  A question with
 ``onset: true`` (and a threshold) asks about an event rather than a state: its cumulant is 1 at the packet where
 ``target > threshold`` begins (it was not at the packet before; at the first packet, if it holds there) and 0 else --
 "a bump begins", not "a bumper is closed".
@@ -22,6 +24,8 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import List, Mapping, Optional, Sequence
 
+import re
+
 import numpy as np
 
 from gvf.policies import Policy, PolicyError, load_policy
@@ -30,7 +34,7 @@ from gvf.topology import FeaturesDef, GroupDef
 from irobot.logs.schema import FIELDS, LogFormatError
 
 __all__ = ["Question", "question_column", "question_groups", "question_table", "question_policy", "rho_column",
-           "QuestionRow", "DERIVED", "signal_sources"]
+           "QuestionRow", "DERIVED", "signal_sources", "log_rate", "rate_signal", "LOG_RATE_FLOOR"]
 
 
 @dataclass
@@ -52,23 +56,75 @@ class Question:
 DERIVED = {"bump": (("bump_left", "bump_right"), "any", (0.0, 1.0), "a bumper is closed (bump_left or bump_right)")}
 
 
+#: c of :func:`log_rate`, in the reading's counts: the real logs' light bumps idle at 0-20 counts, so that noise
+#: on an idle sensor moves ln(x + c) little, while a reading of hundreds (an obstacle some cm away) is near ln x
+LOG_RATE_FLOOR = 20.0
+#: the range tile coded for a log rate unless the feature gives its own: at 200 mm/s an obstacle 2 cm ahead of a
+#: light bump (x ~ (d0 / (d + d0))^2.2, d0 = 3.5 cm) grows its reading by about e^0.5 in 5 packets
+LOG_RATE_RANGE = (-1.0, 1.0)
+_RATE = re.compile(r"^(?P<column>.+)_dlog(?P<k>[1-9][0-9]*)$")
+
+
+def rate_signal(name: str) -> Optional[tuple[str, int]]:
+    """``(column, k)`` of a log-rate signal ``<column>_dlog<k>``, or None."""
+    m = _RATE.match(name)
+    return (m["column"], int(m["k"])) if m else None
+
+
+def log_rate(x: np.ndarray, k: int, floor: float = LOG_RATE_FLOOR) -> np.ndarray:
+    r"""The log rate of a reading over k rows,
+
+        r_t = ln((x_t + c) / (x_{t-k} + c)),   x_{t-k} = x_0 for t < k (before the stream, no change),
+
+    the relative growth of the reading.  For a light bump x ~ g rho (d0 / (d + d0))^p at distance d, the sensor's
+    gain g and the surface's reflectance rho cancel: driving at v, r_t ~ p v k dt / (d + d0), the inverse of the time
+    to contact scaled (the optical "tau" of looming, Lee 1976), where x itself confounds distance with g rho.  The
+    floor c keeps the idle noise from producing rates.  :class:`QuestionRow` computes the same values row by row."""
+    x = np.asarray(x, dtype=np.float64)
+    if k < 1:
+        raise ValueError(f"log rate: k must be >= 1 rows, got {k}")
+    a = x + floor
+    if len(a) == 0:
+        return a
+    lag = np.concatenate([np.full(min(k, len(a)), a[0]), a[:-k]]) if len(a) > k else np.full(len(a), a[0])
+    return np.log(a / lag)
+
+
 def signal_sources(name: str) -> tuple[str, ...]:
     """The log columns a learning-table signal comes from: its own, or a derived signal's sources."""
-    return DERIVED[name][0] if name in DERIVED else (name,)
+    if name in DERIVED:
+        return DERIVED[name][0]
+    r = rate_signal(name)
+    return signal_sources(r[0]) if r else (name,)
+
+
+def _derived_range(name: str):
+    if name in DERIVED:
+        return DERIVED[name][2]
+    return LOG_RATE_RANGE if rate_signal(name) else (None, None)
+
+
+def _is_derived(name: str) -> bool:
+    return name in DERIVED or rate_signal(name) is not None
 
 
 def _with_derived(log_table, names):
     """``log_table`` with the derived signals among ``names`` that it lacks, computed from their sources."""
-    todo = [n for n in dict.fromkeys(names) if n in DERIVED and n not in log_table.columns]
+    todo = [n for n in dict.fromkeys(names) if _is_derived(n) and n not in log_table.columns]
     if not todo:
         return log_table
     out = log_table.copy(deep=False)
     for n in todo:
-        srcs = DERIVED[n][0]
-        missing = [c for c in srcs if c not in log_table.columns]
+        missing = [c for c in signal_sources(n) if c not in log_table.columns]
         if missing:
             return log_table  # the missing-column check names what is missing
-        out[n] = np.max(np.stack([log_table[c].to_numpy(dtype=np.float64) for c in srcs]), axis=0)
+        r = rate_signal(n)
+        if r is not None:
+            col, k = r
+            src = _with_derived(log_table, [col])[col] if col not in log_table.columns else log_table[col]
+            out[n] = log_rate(src.to_numpy(dtype=np.float64), k)
+        else:
+            out[n] = np.max(np.stack([log_table[c].to_numpy(dtype=np.float64) for c in DERIVED[n][0]]), axis=0)
     return out
 
 
@@ -130,7 +186,7 @@ def question_table(log_table, questions: Sequence[Question], features: FeaturesD
     need = [s.name for s in features.signals] + [q.target for q in questions]
     log_table = _with_derived(log_table, need)
     cols = list(log_table.columns)
-    missing = sorted({n if n not in DERIVED else f"{n} (derived from {' and '.join(DERIVED[n][0])})"
+    missing = sorted({n if not _is_derived(n) else f"{n} (derived from {' and '.join(signal_sources(n))})"
                       for n in need if n not in cols})
     if missing:
         raise LogFormatError(f"{source}: lacks the column(s) {missing} that the transfer questions/features use "
@@ -140,7 +196,7 @@ def question_table(log_table, questions: Sequence[Question], features: FeaturesD
     for s in features.signals:
         table[s.name] = log_table[s.name].to_numpy(dtype=np.float64)
         f = FIELDS.get(s.name)
-        d_lo, d_hi = DERIVED[s.name][2] if s.name in DERIVED else (None, None)
+        d_lo, d_hi = _derived_range(s.name)
         lo = s.low if s.low is not None else (f.low if f is not None and f.low is not None else d_lo)
         hi = s.high if s.high is not None else (f.high if f is not None and f.high is not None else d_hi)
         if lo is None or hi is None:
@@ -186,8 +242,10 @@ class QuestionRow:
                 raise ValueError(f"transfer.questions: '{q.name}': onset=true needs a threshold")
         self.cumulants = [(question_column(q), q.target, q.threshold, float(q.scale)) for q in questions]
         self.onsets = {question_column(q): False for q in questions if q.onset}  # was target above at the last packet
-        self.derived = [(n, DERIVED[n][0]) for n in dict.fromkeys(self.features + [q.target for q in questions])
-                        if n in DERIVED]
+        names = list(dict.fromkeys(self.features + [q.target for q in questions]))
+        self.derived = [(n, DERIVED[n][0]) for n in names if n in DERIVED]
+        # log rates (log_rate): per signal its column, k, and the last k values of x + c (None until the first row)
+        self.rates = {n: (*rate_signal(n), None) for n in names if rate_signal(n) is not None}
         self.rhos = {}
         for q in questions:
             rc = rho_column(q)
@@ -203,6 +261,17 @@ class QuestionRow:
                 for n, srcs in self.derived:
                     if n not in packet:
                         packet[n] = max(float(packet[c]) for c in srcs)
+            if self.rates:
+                packet = dict(packet)
+                for n, (col, k, past) in self.rates.items():
+                    a = np.float64(packet[col]) + LOG_RATE_FLOOR  # the arithmetic of log_rate, value for value
+                    if past is None:
+                        past = [a] * k
+                    value = float(np.log(a / past[0]))
+                    past = past[1:] + [a]
+                    self.rates[n] = (col, k, past)
+                    if n not in packet:
+                        packet[n] = value
             for n in self.features:
                 out[n] = float(packet[n])
             for name, target, thr, scale in self.cumulants:
