@@ -1,6 +1,7 @@
-"""The log-rate signal ``<column>_dlog<k>`` (transfer.sim2real.questions.log_rate): against a plain loop of
-math.log, the theorem it is for (a gain on the reading cancels), its place in the learning table, and the
-packet-by-packet QuestionRow equal to the table bit for bit."""
+"""The log-rate signal ``<column>_dlog<k>`` (transfer.sim2real.questions.log_rate) and the log signal
+``<column>_log``: against a plain loop of math.log, the theorems they are for (a gain on the reading cancels in the
+rate, shifts the log by a constant), their place in the learning table, and the packet-by-packet QuestionRow equal to
+the table bit for bit."""
 from __future__ import annotations
 
 import math
@@ -10,8 +11,8 @@ import pandas as pd
 import pytest
 
 from gvf.topology import FeaturesDef, FeatureSignal
-from transfer.sim2real.questions import (LOG_RATE_FLOOR, Question, QuestionRow, log_rate, question_table,
-                                         rate_signal, signal_sources)
+from transfer.sim2real.questions import (LOG_RATE_FLOOR, Question, QuestionRow, log_rate, log_reading, log_signal,
+                                         question_table, rate_signal, signal_sources)
 
 
 def _plain(x, k, c):
@@ -40,7 +41,18 @@ def test_a_gain_on_the_reading_cancels_without_a_floor():
         np.testing.assert_allclose(r[:k], p * np.log((d[0] + d0) / (d[:k] + d0)), rtol=1e-12, atol=1e-15)
 
 
+def test_log_reading_is_the_log_and_a_gain_shifts_it_by_a_constant():
+    x = np.random.default_rng(1).uniform(0, 4095, 50)
+    np.testing.assert_allclose(log_reading(x), [math.log(v + LOG_RATE_FLOOR) for v in x], rtol=0, atol=1e-12)
+    d0, p = 0.035, 2.2
+    d = np.linspace(0.0, 0.3, 40)
+    shift = log_reading(4300.0 * (d0 / (d + d0)) ** p, floor=0.0) - log_reading(3010.0 * (d0 / (d + d0)) ** p, floor=0.0)
+    np.testing.assert_allclose(shift, math.log(4300.0 / 3010.0), rtol=1e-12)
+
+
 def test_names_and_sources():
+    assert log_signal("light_bump_right_signal_log") == "light_bump_right_signal" and log_signal("bump") is None
+    assert signal_sources("light_bump_right_signal_log") == ("light_bump_right_signal",)
     assert rate_signal("light_bump_center_left_signal_dlog5") == ("light_bump_center_left_signal", 5)
     assert rate_signal("light_bump_center_left_signal") is None and rate_signal("x_dlog0") is None
     assert signal_sources("light_bump_right_signal_dlog3") == ("light_bump_right_signal",)
@@ -56,7 +68,8 @@ def _log(T=200, seed=0):
 
 FEATURES = FeaturesDef([FeatureSignal("light_bump_center_left_signal", low=0, high=1000),
                         FeatureSignal("light_bump_center_left_signal_dlog5"),
-                        FeatureSignal("bump_dlog1", low=-2, high=2)], tilings=2, tiles=4)
+                        FeatureSignal("bump_dlog1", low=-2, high=2),
+                        FeatureSignal("light_bump_center_left_signal_log")], tilings=2, tiles=4)
 QUESTIONS = [Question("bump", "bump", [8], threshold=0.5, onset=True)]
 
 
@@ -66,6 +79,9 @@ def test_the_learning_table_holds_the_rate_with_its_default_range():
     s = df["light_bump_center_left_signal"].to_numpy()
     np.testing.assert_allclose(table["light_bump_center_left_signal_dlog5"], _plain(s, 5, LOG_RATE_FLOOR), atol=1e-12)
     assert ranges["light_bump_center_left_signal_dlog5"] == (-1.0, 1.0) and ranges["bump_dlog1"] == (-2.0, 2.0)
+    # the log of the schema's range of a light bump, 0-4095 counts
+    assert ranges["light_bump_center_left_signal_log"] == pytest.approx((math.log(20.0), math.log(4115.0)))
+    np.testing.assert_allclose(table["light_bump_center_left_signal_log"], np.log(s + 20.0), rtol=0, atol=1e-12)
     bump = (df["bump_left"] | df["bump_right"]).to_numpy(float)
     np.testing.assert_allclose(table["bump_dlog1"], _plain(bump, 1, LOG_RATE_FLOOR), atol=1e-12)
 

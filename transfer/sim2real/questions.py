@@ -9,7 +9,9 @@ questions only; an off-policy question on it is refused, naming the question, it
 Derived signals (:data:`DERIVED`) may be used as question targets and feature signals where the log has their
 sources: ``bump`` = 1 when a bumper is closed (``bump_left`` or ``bump_right``), 0 else; and the log rate of any
 column, ``<column>_dlog<k>`` (:func:`log_rate`): ln((x_t + c) / (x_{t-k} + c)), how fast a reading grows over the
-last k rows, a feature for "how soon" that does not depend on the sensor's gain.  A question with
+last k rows, a feature for "how soon" that does not depend on the sensor's gain; and its log, ``<column>_log``:
+ln(x + c), which a tile coding resolves finely where the reading is small and coarsely where it is large, in equal
+steps of ln(d + d0) for a light bump at distance d (:func:`log_reading`).  A question with
 ``onset: true`` (and a threshold) asks about an event rather than a state: its cumulant is 1 at the packet where
 ``target > threshold`` begins (it was not at the packet before; at the first packet, if it holds there) and 0 else --
 "a bump begins", not "a bumper is closed".
@@ -34,7 +36,7 @@ from gvf.topology import FeaturesDef, GroupDef
 from irobot.logs.schema import FIELDS, LogFormatError
 
 __all__ = ["Question", "question_column", "question_groups", "question_table", "question_policy", "rho_column",
-           "QuestionRow", "DERIVED", "signal_sources", "log_rate", "rate_signal", "LOG_RATE_FLOOR"]
+           "QuestionRow", "DERIVED", "signal_sources", "log_rate", "rate_signal", "log_reading", "log_signal", "LOG_RATE_FLOOR"]
 
 
 @dataclass
@@ -63,6 +65,22 @@ LOG_RATE_FLOOR = 20.0
 #: light bump (x ~ (d0 / (d + d0))^2.2, d0 = 3.5 cm) grows its reading by about e^0.5 in 5 packets
 LOG_RATE_RANGE = (-1.0, 1.0)
 _RATE = re.compile(r"^(?P<column>.+)_dlog(?P<k>[1-9][0-9]*)$")
+_LOG = re.compile(r"^(?P<column>.+)_log$")
+
+
+def log_signal(name: str) -> Optional[str]:
+    """The column of a log signal ``<column>_log``, or None."""
+    m = _LOG.match(name)
+    return m["column"] if m else None
+
+
+def log_reading(x: np.ndarray, floor: float = LOG_RATE_FLOOR) -> np.ndarray:
+    r"""ln(x + c), c = :data:`LOG_RATE_FLOOR`.  For a light bump, x ~ g rho (d0 / (d + d0))^p, so
+    ln x = ln(g rho) + p ln d0 - p ln(d + d0): tiles of equal width in ln x are equal steps in ln(d + d0) -- fine
+    close to an obstacle, coarse far from it -- and a gain g (simulation against robot) or a darker surface moves the
+    reading by a constant, the same number of tiles wherever the obstacle is.  :class:`QuestionRow` computes the same
+    values row by row."""
+    return np.log(np.asarray(x, dtype=np.float64) + floor)
 
 
 def rate_signal(name: str) -> Optional[tuple[str, int]]:
@@ -95,17 +113,35 @@ def signal_sources(name: str) -> tuple[str, ...]:
     if name in DERIVED:
         return DERIVED[name][0]
     r = rate_signal(name)
-    return signal_sources(r[0]) if r else (name,)
+    if r:
+        return signal_sources(r[0])
+    c = log_signal(name)
+    return signal_sources(c) if c else (name,)
+
+
+def _source_range(name: str):
+    if name in DERIVED:
+        return DERIVED[name][2]
+    f = FIELDS.get(name)
+    return (f.low, f.high) if f is not None else (None, None)
 
 
 def _derived_range(name: str):
+    """The default tile-coding range of a derived signal: its own, a log rate's, or the log of its column's range."""
     if name in DERIVED:
         return DERIVED[name][2]
-    return LOG_RATE_RANGE if rate_signal(name) else (None, None)
+    if rate_signal(name):
+        return LOG_RATE_RANGE
+    c = log_signal(name)
+    if c:
+        lo, hi = _source_range(c)
+        if lo is not None and hi is not None and lo + LOG_RATE_FLOOR > 0:
+            return float(np.log(lo + LOG_RATE_FLOOR)), float(np.log(hi + LOG_RATE_FLOOR))
+    return None, None
 
 
 def _is_derived(name: str) -> bool:
-    return name in DERIVED or rate_signal(name) is not None
+    return name in DERIVED or rate_signal(name) is not None or log_signal(name) is not None
 
 
 def _with_derived(log_table, names):
@@ -118,11 +154,12 @@ def _with_derived(log_table, names):
         missing = [c for c in signal_sources(n) if c not in log_table.columns]
         if missing:
             return log_table  # the missing-column check names what is missing
-        r = rate_signal(n)
-        if r is not None:
-            col, k = r
+        r, c = rate_signal(n), log_signal(n)
+        if r is not None or c is not None:
+            col = r[0] if r is not None else c
             src = _with_derived(log_table, [col])[col] if col not in log_table.columns else log_table[col]
-            out[n] = log_rate(src.to_numpy(dtype=np.float64), k)
+            x = src.to_numpy(dtype=np.float64)
+            out[n] = log_rate(x, r[1]) if r is not None else log_reading(x)
         else:
             out[n] = np.max(np.stack([log_table[c].to_numpy(dtype=np.float64) for c in DERIVED[n][0]]), axis=0)
     return out
@@ -246,6 +283,7 @@ class QuestionRow:
         self.derived = [(n, DERIVED[n][0]) for n in names if n in DERIVED]
         # log rates (log_rate): per signal its column, k, and the last k values of x + c (None until the first row)
         self.rates = {n: (*rate_signal(n), None) for n in names if rate_signal(n) is not None}
+        self.logs = [(n, log_signal(n)) for n in names if log_signal(n) is not None]
         self.rhos = {}
         for q in questions:
             rc = rho_column(q)
@@ -261,6 +299,11 @@ class QuestionRow:
                 for n, srcs in self.derived:
                     if n not in packet:
                         packet[n] = max(float(packet[c]) for c in srcs)
+            if self.logs:
+                packet = dict(packet)
+                for n, col in self.logs:
+                    if n not in packet:
+                        packet[n] = float(np.log(np.float64(packet[col]) + LOG_RATE_FLOOR))  # log_reading's
             if self.rates:
                 packet = dict(packet)
                 for n, (col, k, past) in self.rates.items():
