@@ -188,3 +188,14 @@ def test_a_random_reflex_with_no_rate_and_no_sweep_is_refused_before_the_robot_m
     vc.stop()
     assert end.status == "FAILED" and "match_sweep" in end.reason, end.reason
     assert not [c for c in vc.commands() if c["name"].startswith("drive")]
+
+
+def test_a_reflex_on_the_oracle_is_refused_before_the_robot_moves(virtual_create, live_cfg):
+    """The oracle's true return needs a simulator that drives forward and comes back: a live robot has none."""
+    vc = virtual_create("realtime=false", "arena=box_room")
+    cfg = live_cfg("experiment=reflex_control", "adviser=none", "reflex=bump", "reflex.source=oracle",
+                   "behaviour=wander", f"port={vc.port}", "duration_s=4")
+    end = run_session(cfg)
+    vc.stop()
+    assert end.status == "FAILED" and "oracle" in end.reason and "simulator" in end.reason, end.reason
+    assert not [c for c in vc.commands() if c["name"].startswith("drive")]

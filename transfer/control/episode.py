@@ -69,7 +69,8 @@ def forward_counterfactual(sim, wheels: tuple[float, float], horizon: int) -> in
     return first
 
 
-def forward_return(sim, wheels: tuple[float, float], gamma: float, horizon: int, bumped: bool) -> tuple[float, int]:
+def forward_return(sim, wheels: tuple[float, float], gamma: float, horizon: int, bumped: bool,
+                   first_only: bool = False) -> tuple[float, int]:
     r"""The return of the question "bump onsets, discounted, if I drive forward from here" from the simulator's
     current state, by driving ``wheels`` for ``horizon`` packets and coming back (save, drive, restore):
 
@@ -78,7 +79,8 @@ def forward_return(sim, wheels: tuple[float, float], gamma: float, horizon: int,
 
     with ``bumped``: whether a bumper is closed at packet k (the state the return starts from).  The tail beyond H is
     at most gamma^H / (1 - gamma) per onset, and one onset at most per approach (a bumper held against a wall stays
-    closed).  Returns ``(G, packets to the first onset or -1)``."""
+    closed).  ``first_only``: stop at the first onset, G = gamma^(d-1) (the return to it; the oracle's, whose decision
+    G > tau is the same for tau > gamma^H).  Returns ``(G, packets to the first onset or -1)``."""
     state = sim.save_state()
     g, first, prev, w = 0.0, -1, bool(bumped), 1.0
     try:
@@ -89,6 +91,8 @@ def forward_return(sim, wheels: tuple[float, float], gamma: float, horizon: int,
                 g += w
                 if first < 0:
                     first = j
+                if first_only:
+                    break
             prev = b
             w *= gamma
     finally:
@@ -104,7 +108,12 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
 
     ``truth_every`` > 0: every that many packets (from packet ``truth_every`` on), the true return of "drive forward
     from here" (:func:`forward_return`, discount ``truth_gamma``, ``truth_horizon`` packets) into
-    :attr:`Episode.truth` -- what the off-policy prediction of that packet estimates."""
+    :attr:`Episode.truth` -- what the off-policy prediction of that packet estimates.
+
+    A reflex reading the oracle (``reflex.source=oracle``, ``loop.oracle``) gets at every packet on which it is idle
+    the true return of its GVF's question from there (:func:`forward_return` to the first onset, over
+    H = 2 / (1 - gamma) packets: the firing decision G > tau is exact for tau > gamma^H ~ 0.13, with one onset per
+    approach), and nan while it responds."""
     if loop.behaviour is None:
         raise ValueError("run_episode: the loop has no behaviour to drive the robot")
     horizon = int(horizon or (loop.reflex.horizon if loop.reflex is not None else 1))
@@ -113,6 +122,7 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
     cols["action"] = np.zeros(n_packets, dtype=np.int64)
     cols["mu"] = np.zeros(n_packets)
     forward = loop.behaviour.wheels(FORWARD)
+    oracle_h = int(np.ceil(2.0 / (1.0 - loop.oracle_gamma))) if loop.oracle else 0
     firings, rows, truth = [], [] if keep_rows else None, []
     bar = None
     if progress:
@@ -129,7 +139,13 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
         cols["action"][k], cols["mu"][k] = action, mu
         if keep_rows:
             rows.append(row)
-        d = loop.step(row)
+        value = None
+        if loop.oracle:
+            t1 = time.perf_counter()
+            value = (forward_return(sim, forward, loop.oracle_gamma, oracle_h, bool(row["bump_left"] or row["bump_right"]),
+                                    first_only=True)[0] if loop.reflex.idle else float("nan"))
+            cf_s += time.perf_counter() - t1
+        d = loop.step(row, value)
         if truth_every and k and k % truth_every == 0:
             t1 = time.perf_counter()
             g, first = forward_return(sim, forward, truth_gamma, truth_horizon,

@@ -117,6 +117,10 @@ class ControlLoop:
                              f"(<question>_<steps>; source=adviser reads the frozen adviser's adv0_<...>)")
         self.watched = list(watched)
         self.idx = [self.names.index(w) for w in watched]
+        # reflex.source=oracle: the value it reads is given to step() (the true return of the watched GVF's question,
+        # by the simulator: transfer.control.episode); its discount is the watched GVF's
+        self.oracle = reflex is not None and reflex.rdef.source == "oracle"
+        self.oracle_gamma = self.topology.gvfs[self.idx[0]].gamma if self.oracle else None
         self.record = ControlRecord(self.names)
         self.k = -1
         self.learn_s = 0.0  # time in steps 1-2 (learning row, topology), and in step 3 (decision)
@@ -141,15 +145,17 @@ class ControlLoop:
                                      f"(non-finite); lower learner.alpha")
         return y
 
-    def decide(self, packet: Mapping[str, float], y: np.ndarray) -> Decision:
+    def decide(self, packet: Mapping[str, float], y: np.ndarray, value: Optional[float] = None) -> Decision:
         r"""Step 3: the action of the transition k -> k+1, and its probability given the history.
 
         At an idle packet the reflex fires w.p. q (its :meth:`~Reflex.fire_probability`: 1 or 0 for the threshold
         rule, a constant for the random reflex), so the action's probability is the mixture
         mu(a) = q [a = a_r] + (1 - q) mu_b(a), a_r the response's first action (forced: a stop or a back-off).
         For the threshold rule it is the reflex's mu when it fires, the behaviour's when not; for the random reflex,
-        mu_b(a_r) when it fires is read from a copy of the behaviour (its draw does not touch the real one's stream)."""
-        value = reflex_values(y, self.idx) if self.reflex is not None else float("nan")
+        mu_b(a_r) when it fires is read from a copy of the behaviour (its draw does not touch the real one's stream).
+        ``value``: the watched value from outside the topology (``reflex.source=oracle``), instead of max_i y_k[i]."""
+        if value is None:
+            value = reflex_values(y, self.idx) if self.reflex is not None else float("nan")
         q = 0.0
         if self.reflex is not None:
             q = self.reflex.fire_probability(value) if self.reflex.idle else 0.0
@@ -177,13 +183,17 @@ class ControlLoop:
                                       f"(mu {mu}): the mixture's mu needs the behaviour's whole distribution")
         return float(mu) if a == action else 0.0
 
-    def step(self, packet: Mapping[str, float]) -> Decision:
-        """One packet: learn, predict, decide (recorded); returns the decision for the next transition."""
+    def step(self, packet: Mapping[str, float], value: Optional[float] = None) -> Decision:
+        """One packet: learn, predict, decide (recorded); returns the decision for the next transition.  ``value``:
+        the oracle's true return at this packet (``reflex.source=oracle``; nan while the reflex responds)."""
+        if self.oracle and value is None:
+            raise ValueError("reflex.source=oracle: the reflex reads the true return, which only a simulator can give "
+                             "(transfer.control.episode.run_episode); a live robot or a replay has none")
         self.k += 1
         t0 = time.perf_counter()
         y = self.learn(packet)
         t1 = time.perf_counter()
-        d = self.decide(packet, y)
+        d = self.decide(packet, y, value)
         t2 = time.perf_counter()
         self.learn_s += t1 - t0
         self.decide_s += t2 - t1

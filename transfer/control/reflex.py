@@ -52,8 +52,10 @@ from irobot.actions import BACKWARD, STOP, TURN_LEFT, TURN_RIGHT, wheel_commands
 __all__ = ["ReflexDef", "Reflex", "RandomReflex", "ReflexError", "SOURCES", "KINDS", "make_reflex",
            "fire_probability"]
 
-#: where the watched predictions come from: the arm's real GVFs (``real``), or its first frozen adviser (``adviser``)
-SOURCES = ("real", "adviser", "bank")
+#: where the watched predictions come from: the arm's real GVFs (``real``), its first frozen adviser (``adviser``),
+#: the bank's combination (``bank``), or -- in simulation only, the control that bounds every arm from above -- the
+#: true return of the watched question, computed by the simulator (``oracle``: :mod:`transfer.control.episode`)
+SOURCES = ("real", "adviser", "bank", "oracle")
 #: what makes it fire: the watched prediction above the threshold, or a coin (the control for firing itself)
 KINDS = ("threshold", "random")
 
@@ -72,7 +74,8 @@ class ReflexDef:
     predictions: List[str] = field(default_factory=list)
     threshold: float = 0.5
     # real: the arm's real GVFs (the ones learning on this robot); adviser: adv0_<gvf>; bank: bank_<gvf>, the bank
-    # arms' online combination of their frozen advisers (adviser=bank | safe)
+    # arms' online combination of their frozen advisers (adviser=bank | safe); oracle: the true return of the real
+    # GVF's question from this state, by the simulator driving forward and coming back (simulation only)
     source: str = "real"
     stop_s: float = 0.0
     backup_s: float = 0.3
@@ -147,6 +150,8 @@ class Reflex:
         self.horizon = max(1, int(round(rdef.horizon_s / period_s)))
         self._k = -1  # packets into the response (-1: idle)
         self._turn = TURN_LEFT
+        if rdef.source == "oracle":  # the true return is not a function of the logged packets: firings come from the log
+            self.replayable = False
 
     @property
     def idle(self) -> bool:

@@ -90,7 +90,7 @@ def cell_of(arm: str, reflex: str, source: str = "real", kind: str = "threshold"
         return f"{RANDOM} (matched to {match})" if match else f"{RANDOM} ({rate:g}/min)"
     name = SCRATCH if arm == "none" else arm
     extra = [reflex] if reflex != "bump" else []
-    extra += {"adviser": ["on the adviser"], "bank": ["on the bank"]}.get(source, [])
+    extra += {"adviser": ["on the adviser"], "bank": ["on the bank"], "oracle": ["on the true return"]}.get(source, [])
     return f"{name} ({', '.join(extra)})" if extra else name
 
 

@@ -135,6 +135,9 @@ def _closed_loop(cfg, topo, hordes, beh, link, out: Path, tracker):
     reference cell's rate on this seed read from the tracking store (:func:`transfer.control.matching.matched_rate`),
     before anything is sent to the robot."""
     rdef = OmegaConf.to_object(cfg.reflex)
+    if rdef.enabled and rdef.source == "oracle":
+        raise ValueError("reflex.source=oracle: the true return needs a simulator that can drive forward and come back "
+                         "(experiment=reflex_control); a live robot has none: choose reflex.source=real, adviser or bank")
     rate = None
     if rdef.enabled and rdef.kind == "random" and rdef.rate_per_min is None:
         m = matched_rate(tracker, rdef, int(cfg.seed))
