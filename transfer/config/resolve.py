@@ -16,6 +16,9 @@ from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.calibration.params import parse_params
 from transfer.sim2real.calibration.scene import SceneSearch
 from transfer.sim2real.calibration.search import Converge
+from transfer.sim2real.inputs import FITS, RolloutPlan
+from transfer.sim2real.questions import Question
+from transfer.sim2real.rollouts import check_rollout_questions
 from transfer.sim2real.sessions import check_variation
 
 __all__ = ["transfer_inputs", "adviser_plan", "bank_named_nodes", "calibration_defaults", "objective_node"]
@@ -192,10 +195,23 @@ def adviser_plan(cfg, arm=None):
         raise ValueError(f"transfer.calibration.nested=true needs a leave-one-out pipeline: transfer.calibration.mode="
                          f"loo, or adviser.source=logs|sim+logs with adviser.logs_loo=true (got mode '{calibration.mode}', "
                          f"source '{source}'): only those can let a log into another's step-size selection")
+    fit = str(A.get("fit", "td"))
+    if fit not in FITS:
+        raise ValueError(f"adviser.fit: '{fit}' (expected one of {list(FITS)})")
+    rollouts = RolloutPlan(**OmegaConf.to_container(A.rollouts, resolve=True)) if A.get("rollouts") else RolloutPlan()
+    if n and not A.uri and fit == "rollouts":
+        rollouts.check()
+        if source != "sim":
+            raise ValueError(f"adviser.fit=rollouts: the advisers learn from simulated rollouts (adviser.source=sim), "
+                             f"got adviser.source={source}")
+        check_rollout_questions([q if isinstance(q, Question) else Question(**q)
+                                 for q in OmegaConf.to_container(T.questions, resolve=True)])
+        domain_name = f"{domain_name}-rollouts"
     return AdviserPlan(n=n, uris=uris, sim=sim, sim_domain=domain_name, sessions=int(T.sim_sessions),
                        duration_s=float(T.sim_duration_s), variation=variation,
                        seed=int(cfg.seed), learner=OmegaConf.to_object(A.learner),
                        register_name=f"{T.setting}_adviser" if A.register else None, cache_dir=Path(cfg.paths.cache),
                        calibration=calibration, progress=bool(cfg.progress), bank=bank, source=source,
                        logs=[Path(p) for p in A.logs], logs_loo=bool(A.logs_loo),
-                       real=OmegaConf.to_container(cfg.real, resolve=True) if cfg.get("real") is not None else None)
+                       real=OmegaConf.to_container(cfg.real, resolve=True) if cfg.get("real") is not None else None,
+                       fit=fit, rollouts=rollouts)

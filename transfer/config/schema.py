@@ -159,6 +159,17 @@ class BankConfig:
 
 
 @dataclass
+class RolloutsConfig:
+    """adviser.fit=rollouts (transfer/sim2real/rollouts.py): a forward rollout's return every `every` packets of the
+    advisers' sessions; the ridge of the least-squares fit chosen from `ridge` on the last `validate` fraction of them
+    (in simulation)."""
+
+    every: int = 32
+    ridge: List[float] = field(default_factory=lambda: [1.0, 10.0, 100.0, 1000.0])
+    validate: float = 0.2
+
+
+@dataclass
 class AdviserConfig:
     arm: str = "none"  # frozen | none | warm_start | ensemble
     uri: Optional[str] = None  # an existing adviser (folder, runs:/RUN/adviser, models:/NAME/VERSION); else trained
@@ -174,6 +185,10 @@ class AdviserConfig:
     source: str = "sim"
     logs: List[str] = field(default_factory=list)
     logs_loo: bool = True
+    # how the advisers learn in simulation: td (their learner on the sessions' packets) | rollouts (least squares on
+    # the true returns of forward rollouts from sampled states: an off-policy question without importance sampling)
+    fit: str = "td"
+    rollouts: RolloutsConfig = field(default_factory=RolloutsConfig)
 
 
 @dataclass

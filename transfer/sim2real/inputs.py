@@ -11,7 +11,7 @@ from transfer.sim2real.arms import Arm
 from transfer.sim2real.bank import BankPlan
 from transfer.sim2real.questions import Question
 
-__all__ = ["TransferInputs", "AdviserPlan", "CalibrationPlan", "Variation", "MODES", "OBJECTIVES"]
+__all__ = ["TransferInputs", "AdviserPlan", "CalibrationPlan", "Variation", "MODES", "OBJECTIVES", "FITS", "RolloutPlan"]
 
 MODES = ("none", "loo", "all")
 OBJECTIVES = ("statistics", "prediction")  # transfer.sim2real.calibration.objectives
@@ -89,6 +89,28 @@ class TransferInputs:
     adviser_tiles: int = 8
 
 
+#: how an adviser learns its questions in simulation: td (the advisers' learner on the sessions' packets) | rollouts
+#: (least squares on the true returns of forward rollouts: transfer.sim2real.rollouts)
+FITS = ("td", "rollouts")
+
+
+@dataclass
+class RolloutPlan:
+    """``adviser.rollouts``: packets between sampled states, the ridge grid, the validation fraction."""
+
+    every: int = 32
+    ridge: List[float] = field(default_factory=lambda: [1.0, 10.0, 100.0, 1000.0])
+    validate: float = 0.2
+
+    def check(self) -> None:
+        if not (isinstance(self.every, int) and self.every >= 1):
+            raise ValueError(f"adviser.rollouts.every: expected packets >= 1, got {self.every!r}")
+        if not self.ridge or not all(isinstance(x, (int, float)) and x > 0 for x in self.ridge):
+            raise ValueError(f"adviser.rollouts.ridge: expected a list of numbers > 0, got {self.ridge!r}")
+        if not 0.0 < self.validate < 1.0:
+            raise ValueError(f"adviser.rollouts.validate: expected a fraction in (0, 1), got {self.validate!r}")
+
+
 @dataclass
 class AdviserPlan:
     """Where the arm's ``n`` advisers come from: the ``uris`` of existing ones, else trained in the simulator ``sim``
@@ -114,3 +136,5 @@ class AdviserPlan:
     logs: List[Path] = field(default_factory=list)  # the recorded logs of source logs / sim+logs
     logs_loo: bool = True  # leave out a log whose content is the scored log's
     real: Optional[dict] = None  # the `real` config node: how to read the logs
+    fit: str = "td"  # FITS: td | rollouts
+    rollouts: RolloutPlan = field(default_factory=RolloutPlan)

@@ -21,6 +21,7 @@ from transfer.sim2real.bank import apply_hypothesis, hypothesis_label
 from transfer.sim2real.calibration.plan import CalibrationRecord, calibrate_sim, calibration_variants
 from transfer.sim2real.inputs import AdviserPlan, TransferInputs
 from transfer.sim2real.reallogs import read_real_log, without
+from transfer.sim2real.rollouts import fit_rollout_adviser
 from transfer.sim2real.sessions import simulate_sessions
 from transfer.sim2real.simcache import sim_key
 from transfer.sim2real.training import train_adviser
@@ -81,7 +82,8 @@ def obtain_advisers(inputs: TransferInputs, plan: AdviserPlan, tracker, tags: Op
                         "form": inputs.learner.form, "feature_defaults": inputs.feature_defaults,
                         "learner": plan.learner, "sessions": plan.sessions, "duration_s": plan.duration_s,
                         "seed": plan.seed, "cache_dir": plan.cache_dir, "register": plan.register_name,
-                        "source": plan.source, "real": plan.real, "logs": [k for _, k in log_tables]})
+                        "source": plan.source, "real": plan.real, "logs": [k for _, k in log_tables],
+                        **({"fit": plan.fit, "rollouts": plan.rollouts} if plan.fit != "td" else {})})
 
     def member_plan(member: int):
         mnode, mplan = node, plan
@@ -96,8 +98,12 @@ def obtain_advisers(inputs: TransferInputs, plan: AdviserPlan, tracker, tags: Op
         if adviser is not None and (Path(plan.cache_dir) / "advisers" / str(adviser.meta.get("adviser_key")) /
                                     "adviser.json").exists():
             return copy.deepcopy(adviser)
-        tables = [] if mnode is None else simulate_sessions(mnode, mplan, member, tracker, f"{prefix}-simulate", tags)
-        adviser = train_adviser(inputs, mplan, tables + log_tables, member, tracker, f"{prefix}-adviser", tags)
+        if plan.fit == "rollouts":  # least squares on the returns of forward rollouts (adviser.fit=rollouts)
+            adviser = fit_rollout_adviser(inputs, mplan, mnode, member, tracker, f"{prefix}-adviser", tags)
+        else:
+            tables = [] if mnode is None else simulate_sessions(mnode, mplan, member, tracker, f"{prefix}-simulate",
+                                                                tags)
+            adviser = train_adviser(inputs, mplan, tables + log_tables, member, tracker, f"{prefix}-adviser", tags)
         if plan.bank is not None:
             adviser.meta["hypothesis"] = hypothesis_label(plan.bank.hypotheses[member])
         _made[key] = copy.deepcopy(adviser)
