@@ -31,7 +31,6 @@ from typing import Optional
 
 import numpy as np
 import pandas as pd
-from scipy import sparse
 from tqdm.auto import tqdm
 
 from gvf.advisers import Adviser
@@ -116,6 +115,8 @@ def simulate_rollout_session(node: dict, seed: int, duration_s: float, gamma: fl
 
 def ridge_fit(active: np.ndarray, n_features: int, G: np.ndarray, lam: float) -> np.ndarray:
     """w solving (X^T X + lam I) w = X^T G for binary X given by its active indices (rows of ``active``)."""
+    from scipy import sparse  # heavy to import (a fraction of a second): only a rollout fit needs it
+
     n, m = active.shape
     X = sparse.csr_matrix((np.ones(n * m), active.ravel(), np.arange(0, n * m + 1, m)), shape=(n, n_features))
     A = (X.T @ X).toarray() + lam * np.eye(n_features)
