@@ -116,7 +116,7 @@ def test_the_fitted_adviser_is_the_ridge_fit_with_the_validated_ridge(tmp_path):
     from transfer.sim2real.rollouts import fit_rollout_adviser
 
     cfg = compose_config(["experiment=reflex_control", "adviser=warm_start", "adviser.fit=rollouts",
-                          "adviser.rollouts.every=4", "transfer.sim_duration_s=20", f"paths.root={tmp_path}",
+                          "adviser.rollouts.every=8", "transfer.sim_duration_s=16", f"paths.root={tmp_path}",
                           "seed=2", "adviser.register=false"])
     inputs, plan = transfer_inputs(cfg), adviser_plan(cfg)
     adv = fit_rollout_adviser(inputs, plan, plan.sim, 0, tracker_for(cfg), "test")

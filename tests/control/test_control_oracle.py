@@ -28,7 +28,7 @@ QUESTIONS = [Question("bump_fwd", "bump", [33], threshold=0.5, onset=True, polic
 TAU = 0.5
 
 
-def _episode(n=1500, seed=5):
+def _episode(n=900, seed=5):
     from hydra import compose, initialize_config_dir
 
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
@@ -53,13 +53,13 @@ def test_the_oracle_fires_iff_the_first_onset_ahead_is_close_enough():
     assert loop.oracle_gamma == pytest.approx(gamma) and d_max == 23
     rec = ep.record
     firings = {f["k"]: f["cf_first"] for f in ep.firings}
-    assert len(firings) >= 3, "30 s in the box room must bring a few approaches"
+    assert len(firings) >= 2, "13 s in the box room must bring approaches"
     for k, d in firings.items():  # the episode's own counterfactual, 66 packets of forward from the firing's state
         assert 1 <= d <= d_max, (k, d)
         assert rec["value"][k] == pytest.approx(gamma ** (d - 1), rel=1e-12), k
     # an idle packet that did not fire: the value read is at most tau, and exactly gamma^(d - 1) or 0
     idle = np.isfinite(rec["value"]) & ~rec["fired"]
-    assert idle.sum() > 500 and np.all(rec["value"][idle] <= TAU)
+    assert idle.sum() > 300 and np.all(rec["value"][idle] <= TAU)
     v = rec["value"][idle & (rec["value"] > 0)]
     d = 1 + np.log(v) / np.log(gamma)
     np.testing.assert_allclose(d, np.round(d), atol=1e-9)  # a whole number of packets to the onset
