@@ -93,10 +93,17 @@ def test_a_log_without_the_source_column_is_refused_naming_it():
                        FeaturesDef([FeatureSignal("light_bump_center_left_signal_dlog5")]), "runs/x.parquet")
 
 
-def test_question_row_equals_the_table_bit_for_bit():
+@pytest.mark.parametrize("features,questions", [
+    (FEATURES, QUESTIONS),
+    # derived columns named only inside other derived signals (not a feature or a target themselves)
+    (FeaturesDef([FeatureSignal("bump_dlog2", low=-2, high=2),
+                  FeatureSignal("light_bump_center_left_signal_log_dlog3")], tilings=2, tiles=4),
+     [Question("c", "light_bump_center_left_signal", [8], threshold=900, onset=True)]),
+])
+def test_question_row_equals_the_table_bit_for_bit(features, questions):
     df = _log(T=300, seed=4)
-    table, _ = question_table(df, QUESTIONS, FEATURES, "log")
-    row = QuestionRow(QUESTIONS, FEATURES)
+    table, _ = question_table(df, questions, features, "log")
+    row = QuestionRow(questions, features)
     for k, packet in enumerate(df.to_dict("records")):
         got = row(packet)
         for name, col in table.items():

@@ -8,7 +8,8 @@ predictions: [bump_fwd_33]
 threshold: 0.6           # gamma^(d-1) > 0.6: a bump about d <= 17 packets (0.25 s) ahead; the default: per arm, the
                          # operating curve chooses it on tuning seeds (docs/control.md: 0.5 warm_start, frozen on the
                          # adviser; 0.6 prior)
-source: real          # the arm's real GVFs (learning on this robot); adviser: the frozen adviser's own prediction
+source: real          # the arm's real GVFs (learning on this robot); adviser: the frozen adviser's own prediction;
+                      # bank: the bank's combination; oracle: the true return, by the simulator (simulation only)
 stop_s: 0.0
 backup_s: 0.3
 backup_mm_s: -150.0

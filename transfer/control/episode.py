@@ -83,7 +83,9 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
     A reflex reading the oracle (``reflex.source=oracle``, ``loop.oracle``) gets at every packet on which it is idle
     the true return of its GVF's question from there (:func:`forward_return` to the first onset, over
     H = 2 / (1 - gamma) packets: the firing decision G > tau is exact for tau > gamma^H ~ 0.13, with one onset per
-    approach), and nan while it responds."""
+    approach), and nan while it responds.  Its decisions are a function of the simulator's state, not of the
+    observable history, so the mu it logs (1 for a firing) is not that history's probability: the oracle bounds the
+    control, it is not an arm whose GVFs' off-policy learning is meant to be right."""
     if loop.behaviour is None:
         raise ValueError("run_episode: the loop has no behaviour to drive the robot")
     horizon = int(horizon or (loop.reflex.horizon if loop.reflex is not None else 1))

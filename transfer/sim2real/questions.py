@@ -280,10 +280,13 @@ class QuestionRow:
         self.cumulants = [(question_column(q), q.target, q.threshold, float(q.scale)) for q in questions]
         self.onsets = {question_column(q): False for q in questions if q.onset}  # was target above at the last packet
         names = list(dict.fromkeys(self.features + [q.target for q in questions]))
-        self.derived = [(n, DERIVED[n][0]) for n in names if n in DERIVED]
+        # a log rate's or a log's column may be derived itself (bump_dlog1, x_log_dlog5): computed first
+        inner = [rate_signal(n)[0] for n in names if rate_signal(n)] + [log_signal(n) for n in names if log_signal(n)]
+        every = list(dict.fromkeys(names + inner))
+        self.derived = [(n, DERIVED[n][0]) for n in every if n in DERIVED]
         # log rates (log_rate): per signal its column, k, and the last k values of x + c (None until the first row)
         self.rates = {n: (*rate_signal(n), None) for n in names if rate_signal(n) is not None}
-        self.logs = [(n, log_signal(n)) for n in names if log_signal(n) is not None]
+        self.logs = [(n, log_signal(n)) for n in every if log_signal(n) is not None]
         self.rhos = {}
         for q in questions:
             rc = rho_column(q)
