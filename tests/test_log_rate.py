@@ -46,7 +46,8 @@ def test_log_reading_is_the_log_and_a_gain_shifts_it_by_a_constant():
     np.testing.assert_allclose(log_reading(x), [math.log(v + LOG_RATE_FLOOR) for v in x], rtol=0, atol=1e-12)
     d0, p = 0.035, 2.2
     d = np.linspace(0.0, 0.3, 40)
-    shift = log_reading(4300.0 * (d0 / (d + d0)) ** p, floor=0.0) - log_reading(3010.0 * (d0 / (d + d0)) ** p, floor=0.0)
+    x = (d0 / (d + d0)) ** p
+    shift = log_reading(4300.0 * x, floor=0.0) - log_reading(3010.0 * x, floor=0.0)
     np.testing.assert_allclose(shift, math.log(4300.0 / 3010.0), rtol=1e-12)
 
 

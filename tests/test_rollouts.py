@@ -47,7 +47,7 @@ def _node(seconds=12):
 
 def test_each_return_equals_a_plain_rollout_and_the_session_is_the_one_without_rollouts(tmp_path):
     node, gamma, every = _node(), 1.0 - 1.0 / 33, 25
-    table, k, G, _ = simulate_rollout_session(node, 3, 12.0, gamma, "bump", every, tmp_path)
+    table, k, G, _ = simulate_rollout_session(dict(node, seed=3, duration_s=12.0), gamma, every, tmp_path)
     H = math.ceil(4.0 / (1.0 - gamma))
     assert len(k) == (len(table) - 1) // every and np.all(k % every == 0)
     # the same session again without rollouts, by a plain loop; at each sampled packet, the test's own rollout
@@ -78,13 +78,15 @@ def test_each_return_equals_a_plain_rollout_and_the_session_is_the_one_without_r
     np.testing.assert_allclose(G, [want[j] for j in k.tolist()], rtol=1e-12, atol=0)
     assert (G > 0).any(), "12 s in the box room must bring an approach"
     # cached: the second call reads the same
-    t2, k2, G2, _ = simulate_rollout_session(node, 3, 12.0, gamma, "bump", every, tmp_path)
-    np.testing.assert_array_equal(G2, G) and np.testing.assert_array_equal(k2, k)
+    t2, k2, G2, _ = simulate_rollout_session(dict(node, seed=3, duration_s=12.0), gamma, every, tmp_path)
+    np.testing.assert_array_equal(G2, G)
+    np.testing.assert_array_equal(k2, k)
 
 
 @pytest.mark.parametrize("q,match", [
     (Question("b", "bump", [33], threshold=0.5, onset=False, policy="forward"), "onset"),
     (Question("b", "bump", [33], threshold=0.5, onset=True, policy="behaviour"), "policy forward"),
+    (Question("b", "bump_left", [33], threshold=0.5, onset=True, policy="forward"), "target bump"),
     (Question("b", "light_bump_center_left_signal", [33], threshold=100, onset=True, policy="forward"), "bumper"),
     (Question("b", "bump", [10, 33], threshold=0.5, onset=True, policy="forward"), "one timescale"),
 ])

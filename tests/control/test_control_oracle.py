@@ -63,8 +63,10 @@ def test_the_oracle_fires_iff_the_first_onset_ahead_is_close_enough():
     v = rec["value"][idle & (rec["value"] > 0)]
     d = 1 + np.log(v) / np.log(gamma)
     np.testing.assert_allclose(d, np.round(d), atol=1e-9)  # a whole number of packets to the onset
-    # while it responds nothing is read, and the reflex decides
-    assert np.all(np.isnan(rec["value"][~idle & ~rec["fired"]])) and np.all(rec["by"][~idle] == BY_REFLEX)
+    # while it responds nothing is read, and every packet where nothing was read is the reflex's
+    responding = (rec["by"] == BY_REFLEX) & ~rec["fired"]
+    assert responding.sum() > 20 and np.all(np.isnan(rec["value"][responding]))
+    assert np.all(rec["by"][~idle] == BY_REFLEX)
 
 
 def test_the_oracle_needs_a_simulator():
@@ -74,3 +76,14 @@ def test_the_oracle_needs_a_simulator():
     assert make_reflex(ReflexDef(name="bump", predictions=["x"], source="oracle"), 0.015,
                        np.random.default_rng(0)).replayable is False
     assert cell_of("none", "bump", "oracle") == "from scratch (on the true return)"
+
+
+def test_the_oracle_refuses_a_question_a_forward_rollout_does_not_answer():
+    q = Question("bl_fwd", "bump_left", [33], threshold=0.5, onset=True, policy="forward")
+    columns, ranges = learning_columns([q], FEATURES)
+    topo = Topology([LayerDef("real", FEATURES, question_groups([q]), alpha=0.0, lam=0.0)], recorded=columns,
+                    signal_ranges=ranges, learner=LearnerDef(algorithm="gtd", alpha=0.0, beta=0.0))
+    rdef = ReflexDef(name="bump", predictions=["bl_fwd_33"], source="oracle")
+    with pytest.raises(ValueError, match="reflex.source=oracle.*'bl_fwd'.*target bump"):
+        ControlLoop(topo, topo.build_hordes(), [q], FEATURES, None, make_reflex(rdef, 0.015, np.random.default_rng(0)),
+                    rdef.watched())

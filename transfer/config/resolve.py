@@ -195,10 +195,10 @@ def adviser_plan(cfg, arm=None):
         raise ValueError(f"transfer.calibration.nested=true needs a leave-one-out pipeline: transfer.calibration.mode="
                          f"loo, or adviser.source=logs|sim+logs with adviser.logs_loo=true (got mode '{calibration.mode}', "
                          f"source '{source}'): only those can let a log into another's step-size selection")
-    fit = str(A.get("fit", "td"))
+    fit = str(A.fit)
     if fit not in FITS:
         raise ValueError(f"adviser.fit: '{fit}' (expected one of {list(FITS)})")
-    rollouts = RolloutPlan(**OmegaConf.to_container(A.rollouts, resolve=True)) if A.get("rollouts") else RolloutPlan()
+    rollouts = RolloutPlan(**OmegaConf.to_container(A.rollouts, resolve=True))
     if n and not A.uri and fit == "rollouts":
         rollouts.check()
         if source != "sim":

@@ -23,7 +23,7 @@ from irobot.actions import FORWARD, STOP
 from sim.rollout import forward_return
 from transfer.control.loop import ControlLoop
 
-__all__ = ["Episode", "run_episode", "forward_counterfactual", "forward_return", "LOG_COLUMNS"]
+__all__ = ["Episode", "run_episode", "forward_counterfactual", "LOG_COLUMNS"]
 
 #: the simulator columns an episode keeps per packet (besides the loop's record)
 LOG_COLUMNS = ("t", "bump_left", "bump_right", "cliff_left", "cliff_front_left", "cliff_front_right", "cliff_right")
@@ -114,8 +114,9 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
         value = None
         if loop.oracle:
             t1 = time.perf_counter()
-            value = (forward_return(sim, forward, loop.oracle_gamma, oracle_h, bool(row["bump_left"] or row["bump_right"]),
-                                    first_only=True)[0] if loop.reflex.idle else float("nan"))
+            bumped = bool(row["bump_left"] or row["bump_right"])
+            value = (forward_return(sim, forward, loop.oracle_gamma, oracle_h, bumped, first_only=True)[0]
+                     if loop.reflex.idle else float("nan"))
             cf_s += time.perf_counter() - t1
         d = loop.step(row, value)
         if truth_every and k and k % truth_every == 0:

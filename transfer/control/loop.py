@@ -27,7 +27,8 @@ from typing import Mapping, Optional, Sequence
 import numpy as np
 
 from transfer.control.reflex import Reflex, reflex_values
-from transfer.sim2real.questions import QuestionRow
+from transfer.sim2real.questions import QuestionRow, question_column
+from transfer.sim2real.rollouts import check_forward_onset
 
 __all__ = ["ControlLoop", "ControlRecord", "Decision", "BY_BEHAVIOUR", "BY_REFLEX", "ReplayMismatch"]
 
@@ -120,7 +121,13 @@ class ControlLoop:
         # reflex.source=oracle: the value it reads is given to step() (the true return of the watched GVF's question,
         # by the simulator: transfer.control.episode); its discount is the watched GVF's
         self.oracle = reflex is not None and reflex.rdef.source == "oracle"
-        self.oracle_gamma = self.topology.gvfs[self.idx[0]].gamma if self.oracle else None
+        self.oracle_gamma = None
+        if self.oracle:
+            gvf = self.topology.gvfs[self.idx[0]]
+            for q in questions:  # the true return is a forward rollout's: the watched question must be one it answers
+                if question_column(q) == gvf.target:
+                    check_forward_onset(q, "reflex.source=oracle")
+            self.oracle_gamma = gvf.gamma
         self.record = ControlRecord(self.names)
         self.k = -1
         self.learn_s = 0.0  # time in steps 1-2 (learning row, topology), and in step 3 (decision)

@@ -150,7 +150,7 @@ class Reflex:
         self.horizon = max(1, int(round(rdef.horizon_s / period_s)))
         self._k = -1  # packets into the response (-1: idle)
         self._turn = TURN_LEFT
-        if rdef.source == "oracle":  # the true return is not a function of the logged packets: firings come from the log
+        if rdef.source == "oracle":  # the true return is no function of the logged packets: firings come from the log
             self.replayable = False
 
     @property

@@ -11,7 +11,8 @@ from transfer.sim2real.arms import Arm
 from transfer.sim2real.bank import BankPlan
 from transfer.sim2real.questions import Question
 
-__all__ = ["TransferInputs", "AdviserPlan", "CalibrationPlan", "Variation", "MODES", "OBJECTIVES", "FITS", "RolloutPlan"]
+__all__ = ["TransferInputs", "AdviserPlan", "CalibrationPlan", "Variation", "MODES", "OBJECTIVES", "FITS",
+           "RolloutPlan"]
 
 MODES = ("none", "loo", "all")
 OBJECTIVES = ("statistics", "prediction")  # transfer.sim2real.calibration.objectives

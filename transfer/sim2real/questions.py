@@ -27,6 +27,7 @@ from functools import lru_cache
 from typing import List, Mapping, Optional, Sequence
 
 import re
+from collections import deque
 
 import numpy as np
 
@@ -36,7 +37,8 @@ from gvf.topology import FeaturesDef, GroupDef
 from irobot.logs.schema import FIELDS, LogFormatError
 
 __all__ = ["Question", "question_column", "question_groups", "question_table", "question_policy", "rho_column",
-           "QuestionRow", "DERIVED", "signal_sources", "log_rate", "rate_signal", "log_reading", "log_signal", "LOG_RATE_FLOOR"]
+           "QuestionRow", "DERIVED", "signal_sources", "log_rate", "rate_signal", "log_reading", "log_signal",
+           "LOG_RATE_FLOOR"]
 
 
 @dataclass
@@ -104,7 +106,7 @@ def log_rate(x: np.ndarray, k: int, floor: float = LOG_RATE_FLOOR) -> np.ndarray
     a = x + floor
     if len(a) == 0:
         return a
-    lag = np.concatenate([np.full(min(k, len(a)), a[0]), a[:-k]]) if len(a) > k else np.full(len(a), a[0])
+    lag = np.concatenate([np.full(k, a[0]), a[:-k]]) if len(a) > k else np.full(len(a), a[0])
     return np.log(a / lag)
 
 
@@ -284,9 +286,10 @@ class QuestionRow:
         inner = [rate_signal(n)[0] for n in names if rate_signal(n)] + [log_signal(n) for n in names if log_signal(n)]
         every = list(dict.fromkeys(names + inner))
         self.derived = [(n, DERIVED[n][0]) for n in every if n in DERIVED]
-        # log rates (log_rate): per signal its column, k, and the last k values of x + c (None until the first row)
-        self.rates = {n: (*rate_signal(n), None) for n in names if rate_signal(n) is not None}
         self.logs = [(n, log_signal(n)) for n in every if log_signal(n) is not None]
+        # log rates (log_rate): per signal its column and k; the last k values of x + c (empty until the first row)
+        self.rates = [(n, *rate_signal(n)) for n in names if rate_signal(n) is not None]
+        self._past = {n: deque(maxlen=k) for n, _, k in self.rates}
         self.rhos = {}
         for q in questions:
             rc = rho_column(q)
@@ -297,27 +300,23 @@ class QuestionRow:
     def __call__(self, packet: Mapping[str, float]) -> dict:
         out = {}
         try:
-            if self.derived:
+            if self.derived or self.logs or self.rates:
                 packet = dict(packet)
-                for n, srcs in self.derived:
-                    if n not in packet:
-                        packet[n] = max(float(packet[c]) for c in srcs)
-            if self.logs:
-                packet = dict(packet)
-                for n, col in self.logs:
-                    if n not in packet:
-                        packet[n] = float(np.log(np.float64(packet[col]) + LOG_RATE_FLOOR))  # log_reading's
-            if self.rates:
-                packet = dict(packet)
-                for n, (col, k, past) in self.rates.items():
-                    a = np.float64(packet[col]) + LOG_RATE_FLOOR  # the arithmetic of log_rate, value for value
-                    if past is None:
-                        past = [a] * k
-                    value = float(np.log(a / past[0]))
-                    past = past[1:] + [a]
-                    self.rates[n] = (col, k, past)
-                    if n not in packet:
-                        packet[n] = value
+            for n, srcs in self.derived:
+                if n not in packet:
+                    packet[n] = max(float(packet[c]) for c in srcs)
+            for n, col in self.logs:
+                if n not in packet:
+                    packet[n] = float(np.log(np.float64(packet[col]) + LOG_RATE_FLOOR))  # log_reading's arithmetic
+            for n, col, k in self.rates:
+                a = np.float64(packet[col]) + LOG_RATE_FLOOR  # the arithmetic of log_rate, value for value
+                past = self._past[n]
+                if not past:  # before the stream, no change: x_{t-k} = x_0
+                    past.extend([a] * k)
+                value = float(np.log(a / past[0]))
+                past.append(a)
+                if n not in packet:
+                    packet[n] = value
             for n in self.features:
                 out[n] = float(packet[n])
             for name, target, thr, scale in self.cumulants:

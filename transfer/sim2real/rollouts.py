@@ -18,8 +18,8 @@ fit is made again on all of them.
 
 Sampled every ``every`` packets of the adviser's sessions (the wander behaviour driving the virtual robot packet by
 packet, as the control loop drives it); a session with its returns is cached under ``cache_dir/rollouts``.
-Supported: one question, an onset question on a bumper signal under the target policy ``forward`` (its command is the
-behaviour's ``forward`` wheels), at one timescale.
+Supported: one question, an onset question on the bumpers (``bump``) under the target policy ``forward`` (its
+command is the behaviour's ``forward`` wheels), at one timescale.
 """
 from __future__ import annotations
 
@@ -42,43 +42,42 @@ from sim.simulation import Simulation
 from transfer.infra.locks import locked
 from transfer.infra.tracking import flatten
 from transfer.sim2real.adviser_store import log_adviser
-from transfer.sim2real.inputs import FITS, RolloutPlan
+from transfer.sim2real.inputs import RolloutPlan
 from transfer.sim2real.questions import question_table
 from transfer.sim2real.sessions import session_seed, vary_session
 from transfer.sim2real.simcache import sim_key
-from transfer.sim2real.training import adviser_topology
+from transfer.sim2real.training import adviser_topology, cached_adviser
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RolloutPlan", "FITS", "check_rollout_questions", "simulate_rollout_session", "fit_rollout_adviser",
+__all__ = ["check_forward_onset", "check_rollout_questions", "simulate_rollout_session", "fit_rollout_adviser",
            "ridge_fit"]
+
+def check_forward_onset(q, where: str) -> None:
+    """Refuse a question that a forward rollout (:func:`sim.rollout.forward_return`: onsets of either bumper while
+    driving forward) does not answer, naming it and ``where`` it is used."""
+    if not (q.onset and q.threshold is not None and q.target == "bump" and q.policy == "forward"):
+        raise ValueError(f"{where}: question '{q.name}' must be an onset question on the bumpers (target bump) under "
+                         f"the target policy forward, what a forward rollout answers (got target {q.target!r}, onset "
+                         f"{q.onset}, policy {q.policy!r})")
+
 
 def check_rollout_questions(questions) -> None:
     """Refuse what the rollouts cannot answer, naming the question."""
     if len(questions) != 1 or len(questions[0].timescales) != 1:
         raise ValueError(f"adviser.fit=rollouts: fits one question at one timescale, got "
                          f"{[(q.name, list(q.timescales)) for q in questions]}")
-    q = questions[0]
-    if not (q.onset and q.threshold is not None and q.target in ("bump", "bump_left", "bump_right")
-            and q.policy == "forward"):
-        raise ValueError(f"adviser.fit=rollouts: question '{q.name}' must be an onset question on a bumper (bump, "
-                         f"bump_left, bump_right) under the target policy forward (got target {q.target!r}, onset "
-                         f"{q.onset}, policy {q.policy!r})")
+    check_forward_onset(questions[0], "adviser.fit=rollouts")
 
 
-def _bumped(row: dict, target: str) -> bool:
-    return bool(row["bump_left"] or row["bump_right"]) if target == "bump" else bool(row[target])
-
-
-def simulate_rollout_session(node: dict, seed: int, duration_s: float, gamma: float, target: str, every: int,
-                             cache_dir: Path, progress: bool = False) -> tuple[pd.DataFrame, np.ndarray, np.ndarray,
-                                                                                str]:
-    """One session of the closed-loop behaviour of ``node`` (a resolved sim config), packet by packet, with the
-    forward rollout's return at every ``every``-th packet: ``(table, k, G, key)``.  Cached by the session and the
-    rollout settings."""
-    session = dict(node, seed=int(seed), duration_s=float(duration_s), gui=False)
+def simulate_rollout_session(session: dict, gamma: float, every: int, cache_dir: Path,
+                             progress: bool = False) -> tuple[pd.DataFrame, np.ndarray, np.ndarray, str]:
+    """One session (a resolved sim config with its ``seed`` and ``duration_s``) of its closed-loop behaviour, packet
+    by packet, with the forward rollout's return at every ``every``-th packet: ``(table, k, G, key)``.  Cached by the
+    session and the rollout settings."""
+    session = dict(session, gui=False)
     horizon = int(math.ceil(4.0 / (1.0 - gamma)))
-    key = sim_key({"session": session, "gamma": gamma, "target": target, "every": every, "horizon": horizon,
+    key = sim_key({"session": session, "gamma": gamma, "target": "bump", "every": every, "horizon": horizon,
                    "code": code_version()})
     path = Path(cache_dir) / "rollouts" / f"rollouts-{key}"
     with locked(path):
@@ -92,14 +91,15 @@ def simulate_rollout_session(node: dict, seed: int, duration_s: float, gamma: fl
             if not beh.needs_feedback:
                 raise ValueError(f"adviser.fit=rollouts: the session's behaviour must be closed loop (wander), got "
                                  f"{cfg.behaviour.name!r}")
-            n = int(round(float(duration_s) / sim.period))
+            n = int(round(float(session["duration_s"]) / sim.period))
             forward = beh.wheels(FORWARD)
             action, mu, left, right = STOP, 1.0, 0.0, 0.0
             for k in tqdm(range(n), desc="rollouts", unit="pkt", disable=not progress, mininterval=0.5):
                 row = sim.step(left, right, action=action, mu=mu)
                 rows.append(row)
                 if k and k % every == 0:
-                    g, _ = forward_return(sim, forward, gamma, horizon, _bumped(row, target), first_only=True)
+                    bumped = bool(row["bump_left"] or row["bump_right"])
+                    g, _ = forward_return(sim, forward, gamma, horizon, bumped, first_only=True)
                     ks.append(k)
                     gs.append(g)
                 action, mu = beh.act(k + 1, row)
@@ -149,43 +149,44 @@ def fit_rollout_adviser(inputs, plan, node: Optional[dict], member: int, tracker
     tables, ks, gs, keys = [], [], [], []
     for i in range(int(plan.sessions)):
         seed = session_seed(plan.seed, member, i)
-        session = vary_session(dict(node, seed=seed, duration_s=float(plan.duration_s), gui=False), plan.variation, seed)
-        tab, k, g, key = simulate_rollout_session(session, seed, plan.duration_s, gamma, q.target, rp.every,
-                                                  Path(plan.cache_dir), plan.progress)
+        session = vary_session(dict(node, seed=seed, duration_s=float(plan.duration_s), gui=False), plan.variation,
+                               seed)
+        tab, k, g, key = simulate_rollout_session(session, gamma, rp.every, Path(plan.cache_dir), plan.progress)
         table, ranges = question_table(tab, inputs.questions, inputs.features, f"rollout session {i} ({key})")
         tables.append(table)
         ks.append(k)
         gs.append(g)
         keys.append(key)
     topo = adviser_topology(inputs, plan, tables, ranges)
-    akey = sim_key({"layer": topo.describe(), "fit": "rollouts", "rollouts": asdict(rp), "sims": keys,
-                    "member": member, "code": code_version()})
-    folder = Path(plan.cache_dir) / "advisers" / akey
-    with locked(folder):
-        if (folder / "adviser.json").exists():
-            log.info("adviser %s from the cache (%s)", akey, folder)
-            return Adviser.load(folder)
-        spec = topo.specs[0]
-        active = np.concatenate([spec.encode_table(t)[k] for t, k in zip(tables, ks)])
-        G = np.concatenate(gs)
-        lam, scores = _select(active, spec.n_features, G, rp.ridge, rp.validate)
-        w = ridge_fit(active, spec.n_features, G, lam)
-        hordes = topo.build_hordes()
-        hordes[0].weights = w[None, :]
-        fit_rmse = float(np.sqrt(np.mean((w[active].sum(axis=1) - G) ** 2)))
-        with tracker.run(f"{run_name}-{akey}", {**(tags or {}), "stage": "adviser", "adviser_key": akey,
-                                                 "adviser_fit": "rollouts"}, batch=True) as run:
-            run.log_params(flatten({"adviser": {"fit": "rollouts", "rollouts": asdict(rp)}}))
-            adv = Adviser.from_horde(hordes[0], spec, [g.target for g in topo.gvfs],
-                                     meta={"setting": inputs.setting, "member": member, "adviser_key": akey,
-                                           "questions": [x.name for x in inputs.questions], "git_commit": git_commit(),
-                                           "sim_sessions": len(tables), "fit": "rollouts", "ridge": lam,
-                                           "validation_rmse": scores, "rollouts": int(len(G))})
-            uris = log_adviser(run, adv, folder, registered_name=plan.register_name)
-            run.set_tags(uris)
-            run.log_metrics({"adviser/rollouts": float(len(G)), "adviser/ridge": lam,
-                             "adviser/fit_nrmse": fit_rmse / float(np.std(G)) if np.std(G) > 0 else float("nan"),
-                             **{f"adviser/validation_rmse/ridge_{x:g}": v for x, v in scores.items()}})
-        log.info("adviser %s fitted to %d rollout returns (ridge %g of %s; validation RMSE %s)", akey, len(G), lam,
-                 list(scores), {f"{x:g}": round(v, 4) for x, v in scores.items()})
-        return adv
+    return cached_adviser(plan, {"layer": topo.describe(), "fit": "rollouts", "rollouts": asdict(rp), "sims": keys,
+                                 "member": member},
+                          lambda folder, akey: _fit_and_log(inputs, plan, topo, tables, ks, gs, folder, akey, member,
+                                                            tracker, run_name, tags))
+
+
+def _fit_and_log(inputs, plan, topo, tables, ks, gs, folder, akey, member, tracker, run_name, tags) -> Adviser:
+    rp: RolloutPlan = plan.rollouts
+    spec = topo.specs[0]
+    active = np.concatenate([spec.encode_table(t)[k] for t, k in zip(tables, ks)])
+    G = np.concatenate(gs)
+    lam, scores = _select(active, spec.n_features, G, rp.ridge, rp.validate)
+    w = ridge_fit(active, spec.n_features, G, lam)
+    hordes = topo.build_hordes()
+    hordes[0].weights = w[None, :]
+    fit_rmse = float(np.sqrt(np.mean((w[active].sum(axis=1) - G) ** 2)))
+    with tracker.run(f"{run_name}-{akey}", {**(tags or {}), "stage": "adviser", "adviser_key": akey,
+                                             "adviser_fit": "rollouts"}, batch=True) as run:
+        run.log_params(flatten({"adviser": {"fit": "rollouts", "rollouts": asdict(rp)}}))
+        adv = Adviser.from_horde(hordes[0], spec, [g.target for g in topo.gvfs],
+                                 meta={"setting": inputs.setting, "member": member, "adviser_key": akey,
+                                       "questions": [x.name for x in inputs.questions], "git_commit": git_commit(),
+                                       "sim_sessions": len(tables), "fit": "rollouts", "ridge": lam,
+                                       "validation_rmse": scores, "rollouts": int(len(G))})
+        uris = log_adviser(run, adv, folder, registered_name=plan.register_name)
+        run.set_tags(uris)
+        run.log_metrics({"adviser/rollouts": float(len(G)), "adviser/ridge": lam,
+                         "adviser/fit_nrmse": fit_rmse / float(np.std(G)) if np.std(G) > 0 else float("nan"),
+                         **{f"adviser/validation_rmse/ridge_{x:g}": v for x, v in scores.items()}})
+    log.info("adviser %s fitted to %d rollout returns (ridge %g of %s; validation RMSE %s)", akey, len(G), lam,
+             list(scores), {f"{x:g}": round(v, 4) for x, v in scores.items()})
+    return adv

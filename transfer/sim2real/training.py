@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from dataclasses import asdict
 from pathlib import Path
-from typing import Optional
+from typing import Callable, Optional
 
 from gvf.advisers import Adviser
 from gvf.topology import LayerDef, Topology
@@ -19,7 +19,7 @@ from transfer.sim2real.simcache import sim_key
 
 log = logging.getLogger(__name__)
 
-__all__ = ["adviser_topology", "train_adviser"]
+__all__ = ["adviser_topology", "train_adviser", "cached_adviser"]
 
 
 def adviser_topology(inputs: TransferInputs, plan: AdviserPlan, learn_tables: list, ranges: dict) -> Topology:
@@ -46,14 +46,23 @@ def train_adviser(inputs: TransferInputs, plan: AdviserPlan, sim_tables: list, m
         learn_tables.append(table)
     topo = adviser_topology(inputs, plan, learn_tables, ranges)
 
-    akey = sim_key({"layer": topo.describe(), "learner": asdict(plan.learner), "sims": [k for _, k in sim_tables],
-                    "member": member, "code": code_version()})
+    return cached_adviser(plan, {"layer": topo.describe(), "learner": asdict(plan.learner),
+                                 "sims": [k for _, k in sim_tables], "member": member},
+                          lambda folder, akey: _train_and_log(inputs, plan, topo, learn_tables, folder, akey, member,
+                                                              tracker, run_name, tags))
+
+
+def cached_adviser(plan: AdviserPlan, made_from: dict, make: Callable[[Path, str], Adviser]) -> Adviser:
+    """The adviser cached under ``plan.cache_dir/advisers/<key>``, the key hashing ``made_from`` and the code
+    version; else ``make(folder, key)`` makes it (and saves it there).  Parallel jobs needing the same adviser: one
+    makes it, the others wait and load it."""
+    akey = sim_key({**made_from, "code": code_version()})
     folder = Path(plan.cache_dir) / "advisers" / akey
     with locked(folder):
         if (folder / "adviser.json").exists():
             log.info("adviser %s from the cache (%s)", akey, folder)
             return Adviser.load(folder)
-        return _train_and_log(inputs, plan, topo, learn_tables, folder, akey, member, tracker, run_name, tags)
+        return make(folder, akey)
 
 
 def _train_and_log(inputs, plan, topo, learn_tables, folder, akey, member, tracker, run_name, tags) -> Adviser:
