@@ -8,6 +8,7 @@
 # the real logs' mapped CSVs, the live Open Interface stream (no privileged state).  Diagnostic before this file was
 # declared (not a result; seeds 60 and 62, already read): the least-squares fit of forward-rollout returns on these
 # features had NRMSE 0.61-0.66 -> 0.51-0.56 on two `reality` episodes against the near features alone.
+# Measured on fresh held seeds: docs/control.md, "The robot's motion, and the advisers' wheels".
 #   python -m transfer.app experiment=reflex_control_motion adviser=warm_start reflex=bump seed=0
 defaults:
   - reflex_control

@@ -5,6 +5,7 @@
 # give 1.05-1.23 and 1.16-1.39), every other setting nominal.  Only the wheels: the calibrated light-bump model made
 # the prediction experiments' advice worse, and the robot's speed sets how soon a bump comes.  The copy is checked
 # against calibrated.yaml by tests/control/test_control_motion.py.  The robot (control.domain) is unchanged.
+# Measured on fresh held seeds: docs/control.md, "The robot's motion, and the advisers' wheels".
 #   python -m transfer.app experiment=reflex_control_motion_wheels adviser=warm_start reflex=bump seed=0
 defaults:
   - reflex_control_motion
