@@ -22,7 +22,7 @@ from irobot.actions import BACKWARD, FORWARD
 from sim.config import load
 from sim.simulation import Simulation
 from transfer.control.arm import learning_columns
-from transfer.control.episode import forward_counterfactual, run_episode
+from transfer.control.episode import READING_COLUMNS, forward_counterfactual, run_episode
 from transfer.control.loop import BY_REFLEX, ControlLoop, ReplayMismatch
 from transfer.control.metrics import firing_table, onsets
 from transfer.control.reflex import Reflex, ReflexDef
@@ -154,3 +154,20 @@ def test_rows_log_the_mu_of_who_acted(runs):
     coins = int(np.sum(cols["mu"][1:][by_reflex] == 0.5))  # one coin per response (its first turn packet) ...
     assert len(ep.firings) - 1 <= coins <= len(ep.firings)  # ... unless the episode ends before the last one turns
     assert cols["action"][0] == 4 and cols["mu"][0] == 1.0  # packet 0: the robot was told nothing: stop
+
+
+def test_the_episode_keeps_what_the_robot_read_and_was_told(runs):
+    """The drive command and the light bumps of every packet, equal to the full rows (keep_rows) read one by one, as
+    the integers of the Open Interface; the drive command of a packet is the wheels of the action logged in it (one
+    pair per action: the command in effect, not a later one)."""
+    ep = runs["reflex"]
+    assert set(READING_COLUMNS) <= set(ep.columns)
+    for c in READING_COLUMNS:
+        plain = np.array([int(row[c]) for row in ep.rows])
+        assert ep.columns[c].dtype == np.int64
+        np.testing.assert_array_equal(ep.columns[c], plain, err_msg=c)
+    pairs = {}
+    for a, left, right in zip(ep.columns["action"][1:], ep.columns["requested_left_velocity"][1:],
+                              ep.columns["requested_right_velocity"][1:]):
+        pairs.setdefault(int(a), set()).add((int(left), int(right)))
+    assert len(pairs) >= 2 and all(len(v) == 1 for v in pairs.values()), pairs

@@ -23,19 +23,25 @@ from irobot.actions import FORWARD, STOP
 from sim.rollout import forward_return
 from transfer.control.loop import ControlLoop
 
-__all__ = ["Episode", "run_episode", "forward_counterfactual", "LOG_COLUMNS"]
+__all__ = ["Episode", "run_episode", "forward_counterfactual", "LOG_COLUMNS", "READING_COLUMNS"]
 
 #: the simulator columns an episode keeps per packet (besides the loop's record)
 LOG_COLUMNS = ("t", "bump_left", "bump_right", "cliff_left", "cliff_front_left", "cliff_front_right", "cliff_right")
+#: what the robot read and was told, kept per packet where its rows have them (integers, as the Open Interface gives
+#: them): the drive command in effect (packets 42, 41) and the light bumps (46-51), the sources of the reflex's
+#: features, so that a firing can be read back ("why did it fire here?") from the episode's record
+READING_COLUMNS = ("requested_left_velocity", "requested_right_velocity", "light_bump_left_signal",
+                   "light_bump_front_left_signal", "light_bump_center_left_signal", "light_bump_center_right_signal",
+                   "light_bump_front_right_signal", "light_bump_right_signal")
 
 
 @dataclass
 class Episode:
-    """What happened: per packet the simulator's columns of :data:`LOG_COLUMNS`, the action and mu logged in the
-    row (of the transition into it), and the loop's record (the decision made on it, the predictions); per firing
-    the counterfactual."""
+    """What happened: per packet the simulator's columns of :data:`LOG_COLUMNS` and :data:`READING_COLUMNS`, the
+    action and mu logged in the row (of the transition into it), and the loop's record (the decision made on it, the
+    predictions); per firing the counterfactual."""
 
-    columns: dict  # name -> (n,) array: LOG_COLUMNS, "action", "mu" (as logged in each row)
+    columns: dict  # name -> (n,) array: LOG_COLUMNS, those of READING_COLUMNS the rows have, "action", "mu"
     record: dict  # ControlRecord.arrays(): the decision made on each packet, the predictions Y
     names: list  # the GVFs of Y
     period_s: float
@@ -106,7 +112,12 @@ def run_episode(sim, loop: ControlLoop, n_packets: int, counterfactual: bool = T
         t0 = time.perf_counter()
         row = sim.step(left, right, action=action, mu=mu)
         sim_s += time.perf_counter() - t0
+        if k == 0:
+            readings = [c for c in READING_COLUMNS if c in row]
+            cols.update({c: np.zeros(n_packets, dtype=np.int64) for c in readings})
         for c in LOG_COLUMNS:
+            cols[c][k] = row[c]
+        for c in readings:
             cols[c][k] = row[c]
         cols["action"][k], cols["mu"][k] = action, mu
         if keep_rows:
