@@ -16,7 +16,7 @@ from transfer.sim2real.calibration.engine import Engine
 from transfer.sim2real.calibration.params import parse_params
 from transfer.sim2real.calibration.scene import SceneSearch
 from transfer.sim2real.calibration.search import Converge
-from transfer.sim2real.inputs import FITS, RolloutPlan
+from transfer.sim2real.inputs import FITS
 from transfer.sim2real.questions import Question
 from transfer.sim2real.rollouts import check_rollout_questions
 from transfer.sim2real.sessions import check_variation
@@ -198,7 +198,7 @@ def adviser_plan(cfg, arm=None):
     fit = str(A.fit)
     if fit not in FITS:
         raise ValueError(f"adviser.fit: '{fit}' (expected one of {list(FITS)})")
-    rollouts = RolloutPlan(**OmegaConf.to_container(A.rollouts, resolve=True))
+    rollouts = OmegaConf.to_object(A.rollouts)
     if n and not A.uri and fit == "rollouts":
         rollouts.check()
         if source != "sim":

@@ -20,6 +20,7 @@ from omegaconf.errors import ConfigKeyError, ValidationError
 from gvf.topology import FeaturesDef, LayerDef, LearnerDef
 from irobot.paths import shipped_log
 from transfer.control.reflex import ReflexDef as ReflexConfig
+from transfer.sim2real.inputs import RolloutPlan as RolloutsConfig
 from transfer.sim2real.inputs import Variation as VariationConfig
 from transfer.sim2real.questions import Question as QuestionConfig
 
@@ -156,17 +157,6 @@ class BankConfig:
     safe: CombineConfig = field(default_factory=lambda: CombineConfig(eta="adaptive", pool="gvf", horizon="return"))
     scratch_prior: float = 0.99
     grow: GrowConfig = field(default_factory=GrowConfig)
-
-
-@dataclass
-class RolloutsConfig:
-    """adviser.fit=rollouts (transfer/sim2real/rollouts.py): a forward rollout's return every `every` packets of the
-    advisers' sessions; the ridge of the least-squares fit chosen from `ridge` on the last `validate` fraction of them
-    (in simulation)."""
-
-    every: int = 32
-    ridge: List[float] = field(default_factory=lambda: [1.0, 10.0, 100.0, 1000.0])
-    validate: float = 0.2
 
 
 @dataclass

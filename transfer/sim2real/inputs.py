@@ -97,7 +97,9 @@ FITS = ("td", "rollouts")
 
 @dataclass
 class RolloutPlan:
-    """``adviser.rollouts``: packets between sampled states, the ridge grid, the validation fraction."""
+    """``adviser.rollouts`` (``adviser.fit=rollouts``, :mod:`transfer.sim2real.rollouts`): a forward rollout's return
+    every ``every`` packets of the advisers' sessions; the ridge of the least-squares fit chosen from ``ridge`` on the
+    last ``validate`` fraction of them (in simulation).  Also the config schema's node."""
 
     every: int = 32
     ridge: List[float] = field(default_factory=lambda: [1.0, 10.0, 100.0, 1000.0])

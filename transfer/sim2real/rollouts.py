@@ -34,6 +34,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from gvf.advisers import Adviser
+from gvf.learners import gamma_from_steps
 from irobot.actions import FORWARD, STOP
 from irobot.provenance import code_version, git_commit
 from sim.config import load
@@ -52,6 +53,7 @@ log = logging.getLogger(__name__)
 
 __all__ = ["check_forward_onset", "check_rollout_questions", "simulate_rollout_session", "fit_rollout_adviser",
            "ridge_fit"]
+
 
 def check_forward_onset(q, where: str) -> None:
     """Refuse a question that a forward rollout (:func:`sim.rollout.forward_return`: onsets of either bumper while
@@ -145,7 +147,7 @@ def fit_rollout_adviser(inputs, plan, node: Optional[dict], member: int, tracker
     rp: RolloutPlan = plan.rollouts
     rp.check()
     q = inputs.questions[0]
-    gamma = 1.0 - 1.0 / float(q.timescales[0])
+    gamma = float(gamma_from_steps(q.timescales[0]))
     tables, ks, gs, keys = [], [], [], []
     for i in range(int(plan.sessions)):
         seed = session_seed(plan.seed, member, i)
