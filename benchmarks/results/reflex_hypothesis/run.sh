@@ -1,7 +1,8 @@
 #!/bin/bash
-# Issue 26, item 4, declared 2026-12-25 16:25 after reading every earlier report (../reflex_motion included), before
-# any episode of this script: the advisers' robot chosen by the protocol.  The bank (../reflex_bank_*) weighed nine
-# robot hypotheses online and reached 72-76 %; calibrating the wheels to two real logs gave 73 % at 0.04 false alarms
+# Issue 26, item 4, declared 2026-12-25 16:00 (commit 00fb509; first written here as 16:25, a wrong clock reading)
+# after reading every earlier report (../reflex_motion included), before any episode of this script: the advisers'
+# robot chosen by the protocol.  The bank (../reflex_bank_*) weighed nine robot hypotheses online and reached
+# 72-76 %; calibrating the wheels to two real logs gave 73 % at 0.04 false alarms
 # a minute.  Here the same nine hypotheses (conf/experiment/reflex_control.yaml, adviser.bank.scenes, fixed before
 # any bank episode from what is known of the real Roombas: both wheels' speed gain 1.0 / 1.2 / 1.4, light-bump gain
 # 3010 / 4300 / 6020, i.e. x0.7 / x1 / x1.4 of nominal) are each one warm_start arm with the near features (light bumps
