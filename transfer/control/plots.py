@@ -8,25 +8,16 @@ from typing import Mapping
 
 import numpy as np
 
-from transfer.infra.plots import save_figure
+from transfer.infra.plots import pyplot, save_figure
 
 __all__ = ["plot_episode", "plot_collisions_per_minute", "plot_prediction_error", "plot_operating_curve"]
-
-
-def _plt():
-    import matplotlib  # heavy: only when a figure is drawn
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: only when a figure is drawn
-
-    return plt
 
 
 def plot_episode(path: Path, t: np.ndarray, onsets: np.ndarray, value: np.ndarray, threshold: float | None,
                  fired: np.ndarray, false_alarm: np.ndarray | None, title: str, window_s: float = 30.0) -> Path:
     """Top: cumulative collisions and firings over the episode.  Bottom: the watched prediction over the first
     ``window_s`` seconds with the threshold, bump onsets and firings."""
-    plt = _plt()
+    plt = pyplot()
     fig, (a, b) = plt.subplots(2, 1, figsize=(10, 6.5))
     a.step(t[onsets], np.arange(1, len(onsets) + 1), where="post", label="collisions (bump onsets)")
     k = np.flatnonzero(fired)
@@ -57,7 +48,7 @@ def plot_episode(path: Path, t: np.ndarray, onsets: np.ndarray, value: np.ndarra
 
 def plot_collisions_per_minute(path: Path, curves: Mapping[str, dict], title: str) -> Path:
     """``curves[label] = {"minute": [...], "mean": [...], "low": [...], "high": [...], "n": int}``."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.5, 5))
     for label, c in curves.items():
         m = np.asarray(c["minute"], dtype=float)
@@ -76,7 +67,7 @@ def plot_collisions_per_minute(path: Path, curves: Mapping[str, dict], title: st
 def plot_prediction_error(path: Path, curves: Mapping[str, dict], title: str, ylabel: str = "NRMSE") -> Path:
     """``curves[label] = {"minute": [...], "mean": [...], "low": [...], "high": [...], "n": int}``: the error of an
     off-policy prediction against its true return, per minute of the episode, one line per learner setting."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 5.5))
     for label, c in curves.items():
         m = np.asarray(c["minute"], dtype=float)
@@ -101,7 +92,7 @@ def plot_operating_curve(path: Path, curve: "pd.DataFrame", chosen: dict, max_fa
                          title: str) -> Path:
     """Collisions avoided in the first minute against false alarms per minute, one line per arm through its τ
     (labelled), with the 95 % intervals of both as error bars; the chosen τ ringed; the false-alarm bound dashed."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.5, 5.5))
     for group, g in curve.groupby("group", sort=False):
         x, y = g["false_alarms_per_min"].to_numpy(float), g["avoided_first_min"].to_numpy(float)

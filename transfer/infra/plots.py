@@ -6,18 +6,26 @@ import textwrap
 from pathlib import Path
 from typing import Mapping, Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-__all__ = ["plot_predictions", "plot_learning_curves", "plot_weights", "plot_zero_shot_vs_ratio", "plot_ratios_per_log",
+__all__ = ["pyplot", "plot_predictions", "plot_learning_curves", "plot_weights", "plot_zero_shot_vs_ratio", "plot_ratios_per_log",
            "save_figure"]
+
+
+def pyplot():
+    """matplotlib.pyplot on the file backend (Agg), imported with the first figure: it costs about a second, which a
+    command that draws nothing (``--help``, a run with ``plot.enabled=false``, a test's subprocess) need not pay."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def save_figure(fig, path: Path, dpi: int = 110) -> Path:
     """Lay ``fig`` out, write it to ``path`` (its folder made if missing), release it from pyplot; returns the path."""
+    plt = pyplot()
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -30,6 +38,7 @@ def plot_predictions(path: Path, steps: np.ndarray, panels: Sequence[dict], titl
     """One panel per GVF: its target signal (black), prediction (blue), ideal (dashed green).
 
     Each panel dict has keys name, signal, prediction, ideal, nrmse (all arrays over ``steps`` but nrmse)."""
+    plt = pyplot()
     fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
     for ax, p in zip(axes[:, 0], panels):
         ax.step(steps, p["signal"], where="post", color="k", lw=1.0, label=f"signal {p.get('target', '')}")
@@ -47,6 +56,7 @@ def plot_predictions(path: Path, steps: np.ndarray, panels: Sequence[dict], titl
 
 def plot_learning_curves(path: Path, curves: Mapping[str, tuple], title: str = "", highlight: Sequence[str] = ()) -> Path:
     """NRMSE against steps for every GVF; ``curves[name] = (steps, nrmse)``; highlighted names drawn thick."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for name, (x, y) in curves.items():
         hl = name in highlight
@@ -65,6 +75,7 @@ def plot_weights(path: Path, t_s: np.ndarray, W: np.ndarray, labels: Sequence[st
                  top: int = 6) -> Path:
     """An online combination's weights over time (pool 0): the ``top`` members with the largest final or peak weight
     drawn and named, the others in grey."""
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 3.6))
     w = W[:, :, 0]
     order = np.argsort(-np.maximum(w.max(axis=0), w[-1]))
@@ -86,6 +97,7 @@ def plot_zero_shot_vs_ratio(path: Path, points: Mapping[str, tuple], title: str 
     real log), one colour and marker per cell (``points[cell] = (zero_shot, ratio)``, arrays over its logs); lines at
     1 on both axes (an adviser no better than predicting nothing, a ratio of no gain).  A (cell, log) with either
     number missing is not drawn; the legend says how many of the cell's logs are."""
+    plt = pyplot()
     markers = "osD^vP*Xh<>"
     fig, ax = plt.subplots(figsize=(7.5, 5))
     for i, (cell, (x, y)) in enumerate(sorted(points.items())):
@@ -110,6 +122,7 @@ def plot_ratios_per_log(path: Path, cells: Mapping[str, tuple], title: str = "",
     drawn top to bottom in the mapping's order): a marker per log (one marker and colour per log name, across rows),
     the mean over logs as a bar with its 95 % interval; a line at 1 (no gain over learning from scratch).
     ``footer``: a line of small print under the axes (where the figure comes from)."""
+    plt = pyplot()
     markers = "osD^vP*Xh<>"
     logs = sorted({g for names, *_ in cells.values() for g in names})
     style = {g: (markers[i % len(markers)], f"C{i % 10}") for i, g in enumerate(logs)}

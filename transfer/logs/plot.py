@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from irobot.logs.schema import FIELDS
-from transfer.infra.plots import save_figure
+from transfer.infra.plots import pyplot, save_figure
 
 __all__ = ["plot_log"]
 
@@ -46,10 +46,7 @@ def plot_log(table: pd.DataFrame, path: str | Path, title: str = "") -> Path:
     (requested dashed, actual solid), cumulative odometry, binary sensors; a log longer than a
     minute gets its signals as a band per time bin plus a full-detail zoom on the first 20 s.
     """
-    import matplotlib  # heavy (~1 s to import): only a plot pays it
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: only when a figure is drawn
+    plt = pyplot()
 
     t = table["t"].to_numpy(float)
     signals = _columns(table, lambda f: f.dtype == "uint16")

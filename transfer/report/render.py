@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from transfer.infra.plots import plot_ratios_per_log, plot_zero_shot_vs_ratio
+from transfer.infra.plots import plot_ratios_per_log, plot_zero_shot_vs_ratio, pyplot
 from transfer.report import stats
 from transfer.report.answer import answer, figure_points, provenance
 from transfer.report.build import OUTCOME_TEXT, RULE_TEXT
@@ -125,10 +125,7 @@ def write_report(df, doc, out_dir: Path, title: str, kind: str = "", command: st
     "surrogate", for the answer's sentence; ``command``: how it was made, printed under ``ratios_per_log.png``);
     returns them.  ``doc["answer"]`` gets the answer (:mod:`transfer.report.answer`)."""
 
-    import matplotlib  # heavy: only when a figure is drawn
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: only when a figure is drawn
+    plt = pyplot()
 
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [out_dir / "report.csv", out_dir / "report.md", out_dir / "report.json"]

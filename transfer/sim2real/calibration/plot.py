@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from transfer.infra.plots import save_figure
+from transfer.infra.plots import pyplot, save_figure
 from transfer.sim2real.calibration.objectives.statistics import Objective, features, spin_period
 from transfer.sim2real.calibration.params import apply_params
 from transfer.sim2real.calibration.search import CalibrationResult, simulate
@@ -38,10 +38,7 @@ def overlay_plot(result: CalibrationResult, logs: list[dict], sim_node: dict, ob
     simulation, each at its scene fitted to that log (shifted to its best phase match); right, the quantile functions
     of every log, and of the calibrated simulation at each log's fitted scene (one more simulation per log).  The
     signals and display settings are the ``statistics`` objective's (``objective`` itself when it is one)."""
-    import matplotlib  # heavy: only when a figure is drawn
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # heavy: only when a figure is drawn
+    plt = pyplot()
 
     objective = objective if isinstance(objective, Objective) else Objective()
     real = logs[0]["table"]
