@@ -32,12 +32,14 @@ from hydra.errors import CompactHydraException  # noqa: E402
 from hydra.types import RunMode  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 from omegaconf import DictConfig as DC
+from omegaconf import OmegaConf
 
 from gvf.topology import TopologyError  # noqa: E402
 from irobot.logs.schema import LogFormatError  # noqa: E402
 from irobot.paths import conf_dir  # noqa: E402
 from transfer import config as _config  # noqa: E402  (registers the structured config schema)
 from transfer.experiments import run  # noqa: E402
+from transfer.infra.cli_help import app_help, wants_fast_help
 
 CONF = conf_dir()
 #: Errors that are the user's input, not the code's: reported by their message alone.
@@ -142,6 +144,9 @@ def cli(argv: list[str] | None = None) -> None:
     """``python -m transfer.app``: :func:`precheck`, then Hydra (``HYDRA_FULL_ERROR=1``: Hydra's own errors, in
     full)."""
     argv = sys.argv[1:] if argv is None else argv
+    if wants_fast_help(argv):  # Hydra's own --help scans the config groups for seconds (transfer.infra.cli_help)
+        sys.stdout.write(app_help(CONF, OmegaConf.load(CONF / "hydra" / "help" / "app.yaml")))
+        return
     if os.environ.get("HYDRA_FULL_ERROR") != "1":
         msg = precheck(argv)
         if msg:

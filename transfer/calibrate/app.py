@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from sim.cli import rewrite_argv
 from sim.config import CONF_DIR
 from transfer.config import Config
+from transfer.infra.cli_help import app_help, wants_fast_help
 from transfer.infra.locks import locked
 from transfer.infra.tracking import Tracker
 from transfer.sim2real.calibration import objectives
@@ -230,6 +231,9 @@ def rewrite_list_args(args: list[str]) -> list[str]:
 def main() -> None:
 
     argv = list(sys.argv[1:])
+    if wants_fast_help(argv):  # Hydra's own --help scans the config groups for seconds (transfer.infra.cli_help)
+        sys.stdout.write(app_help(CONF_DIR, OmegaConf.load(CONF_DIR / "calibrate.yaml").hydra.help))
+        return
     rewrite_argv()
     sys.argv[1:] = rewrite_list_args(sys.argv[1:])
 
