@@ -10,6 +10,7 @@ defaults:
   - tracking: sqlite
   - adviser: none
   - experiment: lightbump_transfer
+  - override hydra/help: live     # conf/hydra/help/live.yaml: what the session does, its keys, examples, exit codes
   - _self_
 
 seed: 0

@@ -12,9 +12,10 @@ import sys
 
 import hydra
 import mlflow  # noqa: F401  (MLflow sets up its loggers when imported: quieted in main)
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from irobot.paths import conf_dir
+from transfer.infra.cli_help import app_help, wants_fast_help
 from transfer.live import config as _config  # noqa: F401  (registers the schema)
 from transfer.live.link import LinkError
 from transfer.live.session import run_session
@@ -77,5 +78,14 @@ def main(cfg: DictConfig) -> None:
     sys.exit(end.exit_code)
 
 
-if __name__ == "__main__":
+def cli() -> None:
+    """``python -m transfer.live``: a plain ``--help`` without Hydra's scan of the config groups
+    (:mod:`transfer.infra.cli_help`), anything else by Hydra."""
+    if wants_fast_help(sys.argv[1:]):
+        sys.stdout.write(app_help(conf_dir(), OmegaConf.load(conf_dir() / "hydra" / "help" / "live.yaml")))
+        return
     main()
+
+
+if __name__ == "__main__":
+    cli()
