@@ -8,8 +8,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["pyplot", "plot_predictions", "plot_learning_curves", "plot_weights", "plot_zero_shot_vs_ratio", "plot_ratios_per_log",
-           "save_figure"]
+__all__ = ["pyplot", "plot_predictions", "plot_learning_curves", "plot_weights", "plot_zero_shot_vs_ratio",
+           "plot_ratios_per_log", "save_figure"]
 
 
 def pyplot():
