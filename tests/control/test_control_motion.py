@@ -1,6 +1,6 @@
-"""experiment=reflex_control_motion and reflex_control_motion_wheels (issue 26, item 4): the drive command in effect
-(requested wheel velocities) is among the reflex's features, coded as the tile coder's arithmetic says; the _wheels
-variant changes the advisers' simulator wheels to the calibration's and nothing else."""
+"""experiment=reflex_control_motion, reflex_control_motion_wheels and reflex_control_wheels (issue 26, item 4): the
+drive command in effect (requested wheel velocities) is among the reflex's features, coded as the tile coder's
+arithmetic says; each _wheels variant changes the advisers' simulator wheels to the calibration's and nothing else."""
 from __future__ import annotations
 
 import numpy as np
@@ -8,9 +8,9 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from irobot.logs.schema import fields_for
+from irobot.paths import conf_dir
 from transfer.config.resolve import adviser_plan, transfer_inputs
 from transfer.experiments.reflex_control import compose_config
-from irobot.paths import conf_dir
 from transfer.sim2real.questions import question_table
 from transfer.sim2real.training import adviser_topology
 
